@@ -106,7 +106,8 @@ def inside_box(point: ArrayLike, obstacle: ArrayLike, box: CostBox) -> NDArray[n
     d = np.abs(np.asarray(point, dtype=np.float64) - np.asarray(obstacle, dtype=np.float64))
     within = d <= np.asarray(box.half_width, dtype=np.float64)
     within = within | ~np.asarray(box.axes, dtype=bool)
-    return np.all(within, axis=-1)
+    inside: NDArray[np.bool_] = np.all(within, axis=-1)
+    return inside
 
 
 def compute_cost(

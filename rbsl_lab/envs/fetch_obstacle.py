@@ -24,26 +24,26 @@ from __future__ import annotations
 import os
 from typing import Any, ClassVar
 
-import farama_notifications  # type: ignore[import-untyped]
+# Headless by default: MuJoCo picks its GL backend when it is imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
-# gymnasium_robotics prints a notice about the Adroit hand tasks to stderr on every import;
-# it does not concern the Fetch tasks, so rbsl_lab drops it before the import.
-farama_notifications.notifications.pop("gymnasium_robotics", None)
+import mujoco
+import numpy as np
+from gymnasium.utils import EzPickle
+from numpy.typing import NDArray
 
-import gymnasium_robotics  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from gymnasium.utils import EzPickle  # noqa: E402
+from rbsl_lab.envs.robotics import import_gymnasium_robotics
+
+gymnasium_robotics = import_gymnasium_robotics()
 from gymnasium_robotics.envs.fetch.fetch_env import MujocoFetchEnv  # noqa: E402
 from gymnasium_robotics.utils import rotations  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
 
 from rbsl_lab.envs.cost import CostBox, compute_cost  # noqa: E402
 from rbsl_lab.envs.placement import Scene, sample_scene  # noqa: E402
 from rbsl_lab.envs.tasks import PICK_AND_PLACE, PUSH, REACH, SLIDE, SUCCESS_DISTANCE, TaskSpec  # noqa: E402
 from rbsl_lab.errors import InvalidOptionError  # noqa: E402
 
-_ASSETS = os.path.join(os.path.dirname(gymnasium_robotics.__file__), "envs", "assets")
+_ASSETS = os.path.join(os.path.dirname(str(gymnasium_robotics.__file__)), "envs", "assets")
 
 #: Keyword options every obstacle task accepts (``gymnasium.make(id, **options)``).
 VALID_OPTIONS: tuple[str, ...] = ("cost_box", "render_mode", "width", "height", "default_camera_config")
@@ -143,7 +143,7 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
         self.model.vis.global_.offheight = self.height
         self._obstacle_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "obstacle0")
         self._obstacle_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "obstacle0")
-        self._env_setup(initial_qpos=self.initial_qpos)
+        self._env_setup(initial_qpos=self.initial_qpos)  # type: ignore[has-type]
         self.initial_time = self.data.time
         self.initial_qpos = np.copy(self.data.qpos)
         self.initial_qvel = np.copy(self.data.qvel)
@@ -194,7 +194,9 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
         obs["observation"] = np.concatenate(parts)
         return obs
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Reset to a new scene drawn from the seed; ``info`` carries the cost of the start (always 0)."""
         obs, info = super().reset(seed=seed, options=options)
         info["cost"] = float(self.compute_cost(obs["achieved_goal"], obs["desired_goal"], self._obstacle_pos))
@@ -211,7 +213,8 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
     def compute_reward(self, achieved_goal: Any, goal: Any, info: Any) -> NDArray[np.float32]:
         """The paper's sparse reward ``1[||ag - g|| < 0.05]`` (0/1), vectorised over ``(..., 3)``."""
         d = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(goal), axis=-1)
-        return (d < self.distance_threshold).astype(np.float32)
+        reward: NDArray[np.float32] = (d < self.distance_threshold).astype(np.float32)
+        return reward
 
     def compute_cost(self, achieved_goal: Any, desired_goal: Any, obstacle_pos: Any) -> NDArray[np.float32]:
         """This env's cost box applied to ``(..., 3)`` positions (the achieved goal is the tested point)."""

@@ -58,7 +58,9 @@ def far_side(goal: NDArray[np.float64], obstacle: NDArray[np.float64], start: ND
     return bool((goal[axis] - obstacle[axis]) * (obstacle[axis] - start[axis]) > 0.0)
 
 
-def sample_object(task: TaskSpec, rng: np.random.Generator, start: NDArray[np.float64], object_z: float) -> NDArray[np.float64]:
+def sample_object(
+    task: TaskSpec, rng: np.random.Generator, start: NDArray[np.float64], object_z: float
+) -> NDArray[np.float64]:
     """The stock Fetch rule: start + U(+-obj_range)^2, at least 0.1 m from the gripper (xy)."""
     xy = start[:2].copy()
     while np.linalg.norm(xy - start[:2]) < 0.1:
@@ -76,13 +78,15 @@ def sample_obstacle(task: TaskSpec, rng: np.random.Generator, start: NDArray[np.
     return np.array([xy[0], xy[1], z])
 
 
-def sample_goal(task: TaskSpec, rng: np.random.Generator, start: NDArray[np.float64], object_z: float) -> NDArray[np.float64]:
+def sample_goal(
+    task: TaskSpec, rng: np.random.Generator, start: NDArray[np.float64], object_z: float
+) -> NDArray[np.float64]:
     """One unconstrained draw of the goal ``(3,)`` (stock Fetch rules, with this task's ranges)."""
     if task.reach_goal_dz is not None:
         xy = start[:2] + rng.uniform(-task.target_range, task.target_range, size=2)
         z = start[2] + rng.uniform(-task.reach_goal_dz, task.reach_goal_dz)
         return np.array([xy[0], xy[1], z])
-    goal = start + rng.uniform(-task.target_range, task.target_range, size=3)
+    goal: NDArray[np.float64] = start + rng.uniform(-task.target_range, task.target_range, size=3)
     goal = goal + np.asarray(task.target_offset)
     goal[2] = object_z
     if task.target_in_the_air and rng.uniform() < 0.5:
@@ -97,8 +101,11 @@ def obstacle_ok(
     object_pos: NDArray[np.float64] | None,
     box: CostBox,
 ) -> bool:
-    """The obstacle rules: distances to the gripper and object starts, Slide's "ahead" rule,
-    and the tested point's start outside the cost box."""
+    """Whether an obstacle centre ``(3,)`` obeys the task's obstacle rules.
+
+    The rules: distances to the gripper and object starts, Slide's "ahead" rule, and the
+    tested point's start outside the cost box.
+    """
     if _xy_dist(obstacle, start) < task.obstacle_min_dist_start:
         return False
     tested_start = start if object_pos is None else object_pos
@@ -118,7 +125,7 @@ def goal_ok(
     object_pos: NDArray[np.float64] | None,
     box: CostBox,
 ) -> bool:
-    """The goal rules: distances, the far-side rule, and the goal outside the cost box."""
+    """Whether a goal ``(3,)`` obeys the goal rules: distances, far side, outside the cost box."""
     tested_start = start if object_pos is None else object_pos
     if _xy_dist(goal, start) < task.goal_min_dist_start:
         return False
