@@ -1,0 +1,103 @@
+"""Finding and describing datasets: the shipped ``datasets/`` folder, listings, ``info`` tables."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rbsl_lab.data.dataset import EpisodeDataset, card_path, dataset_statistics
+
+#: Card figures that ``info`` recomputes from the arrays.
+STAT_KEYS: tuple[str, ...] = (
+    "success_rate",
+    "mean_cost_return",
+    "violation_share",
+    "violation_free_success_share",
+    "mean_discounted_return",
+)
+
+
+def shipped_datasets_dir() -> Path:
+    """Where the shipped tiny datasets are.
+
+    ``$RBSL_LAB_DATASETS`` if set, else the ``datasets/`` folder of the source checkout the
+    package runs from, else ``./datasets``.
+    """
+    env = os.environ.get("RBSL_LAB_DATASETS")
+    if env:
+        return Path(env)
+    checkout = Path(__file__).resolve().parents[2] / "datasets"
+    return checkout if checkout.is_dir() else Path.cwd() / "datasets"
+
+
+def list_datasets(directory: Path | None = None) -> list[dict[str, Any]]:
+    """One row per ``.npz`` in ``directory`` (default: the shipped folder), read from the cards.
+
+    Cards are read, not the arrays (fast); a file without a readable card gets a row that says so.
+    """
+    directory = directory or shipped_datasets_dir()
+    rows: list[dict[str, Any]] = []
+    for path in sorted(directory.glob("*.npz")):
+        row: dict[str, Any] = {"file": path.name, "size_mb": path.stat().st_size / 1e6}
+        try:
+            card = json.loads(card_path(path).read_text())
+            row.update({k: card.get(k) for k in ("task", "policy", "mixture", "episodes", *STAT_KEYS)})
+        except (OSError, ValueError):
+            row["problem"] = "no readable card"
+        rows.append(row)
+    return rows
+
+
+def format_listing(rows: list[dict[str, Any]]) -> str:
+    """The rows of :func:`list_datasets` as a text table."""
+    if not rows:
+        return "no datasets found"
+    head = f"{'file':<30}{'task':<14}{'policy':<10}{'episodes':>9}{'success':>9}{'cost ret':>10}{'viol.':>7}{'MB':>7}"
+    lines = [head]
+    for r in rows:
+        if "problem" in r:
+            lines.append(f"{r['file']:<30}({r['problem']})")
+            continue
+        policy = r.get("mixture") or r.get("policy") or "?"
+        lines.append(
+            f"{r['file']:<30}{r.get('task') or '?':<14}{policy:<10}{r.get('episodes') or 0:>9}"
+            f"{r.get('success_rate') or 0.0:>9.3f}{r.get('mean_cost_return') or 0.0:>10.2f}"
+            f"{r.get('violation_share') or 0.0:>7.2f}{r['size_mb']:>7.2f}"
+        )
+    return "\n".join(lines)
+
+
+def format_info(ds: EpisodeDataset, path: Path) -> str:
+    """A dataset's card as a table, with the statistics recomputed from its arrays beside it."""
+    card = json.loads(card_path(path).read_text())
+    stats = dataset_statistics(ds.r, ds.c)
+    lines = [f"{path}", f"  {ds!r}", ""]
+    width = max(len(k) for k in card) + 2
+    for key, value in card.items():
+        if key in STAT_KEYS:
+            continue
+        text = json.dumps(value) if isinstance(value, dict | list) else str(value)
+        lines.append(f"  {key:<{width}}{text}")
+    lines += ["", f"  {'statistic':<{width}}{'card':>10}{'arrays':>10}"]
+    for key in STAT_KEYS:
+        recomputed = stats[key]
+        card_value = card.get(key)
+        mark = "" if card_value is not None and abs(float(card_value) - recomputed) < 1e-6 else "  <- differs"
+        shown = f"{float(card_value):.4f}" if card_value is not None else "-"
+        lines.append(f"  {key:<{width}}{shown:>10}{recomputed:>10.4f}{mark}")
+    per_source = []
+    for source, label in ((0, "expert"), (1, "random")):
+        mask = ds.source == source
+        if mask.any():
+            s = dataset_statistics(ds.r[mask], ds.c[mask])
+            per_source.append(
+                f"  {label:<8}{int(mask.sum()):>6} episodes  success {s['success_rate']:.3f}  "
+                f"cost return {s['mean_cost_return']:.2f}"
+            )
+    lines += ["", *per_source]
+    lines.append(f"  transitions {ds.n_transitions}, cost steps {int(np.sum(ds.c))}, reward steps {int(np.sum(ds.r))}")
+    return "\n".join(lines)
