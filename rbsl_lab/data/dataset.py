@@ -307,12 +307,11 @@ def validate(ds: EpisodeDataset, name: str = "dataset") -> None:
         "obstacle": (n, 3),
         "seed": (n,),
     }
+    if ds.u.ndim >= 2 and ds.u.shape[1] != t:
+        raise fail(f"episodes have horizon {ds.u.shape[1]} (actions 'u' {ds.u.shape}), expected {t}")
     for key, shape in expected.items():
         if arrays[key].shape != shape:
-            got = arrays[key].shape
-            if len(got) >= 2 and key in ("u", "g", "r", "c") and got[1] != t:
-                raise fail(f"'{key}' has horizon {got[1]}, expected {t}")
-            raise fail(f"'{key}' has shape {got}, expected {shape}")
+            raise fail(f"'{key}' has shape {arrays[key].shape}, expected {shape}")
     for key in _FLOAT_KEYS:
         if not np.isfinite(arrays[key]).all():
             bad = int((~np.isfinite(arrays[key])).sum())
