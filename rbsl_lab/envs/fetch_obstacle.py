@@ -49,6 +49,8 @@ _ASSETS = os.path.join(os.path.dirname(str(gymnasium_robotics.__file__)), "envs"
 VALID_OPTIONS: tuple[str, ...] = ("cost_box", "render_mode", "width", "height", "default_camera_config")
 
 _OBSTACLE_RGBA = (0.95, 0.6, 0.1, 1.0)
+_OBSTACLE_SOLREF = (0.004, 1.0)
+_OBSTACLE_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 _COST_BOX_RGBA = (1.0, 0.65, 0.1, 0.15)
 
 
@@ -129,6 +131,12 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
             size=list(task.obstacle_half),
             rgba=list(_OBSTACLE_RGBA),
             condim=3,
+            # A stiff contact that wins the parameter mix (priority): with MuJoCo's default soft
+            # contact the mocap-driven gripper squeezes the block 2-5 cm (the puck ~9 cm) into the
+            # box; with these values penetration stays below a millimetre.
+            solref=list(_OBSTACLE_SOLREF),
+            solimp=list(_OBSTACLE_SOLIMP),
+            priority=1,
         )
         paper = CostBox.paper(task)
         site_half = [paper.half_width[i] if task.cost_axes[i] else task.obstacle_half[i] for i in range(3)]
@@ -219,6 +227,21 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
     def compute_cost(self, achieved_goal: Any, desired_goal: Any, obstacle_pos: Any) -> NDArray[np.float32]:
         """This env's cost box applied to ``(..., 3)`` positions (the achieved goal is the tested point)."""
         return compute_cost(achieved_goal, obstacle_pos, desired_goal, self.cost_box)
+
+    def close(self) -> None:
+        """Close the renderer, freeing MuJoCo's render context while its own GL context is current.
+
+        Gymnasium's offscreen viewer destroys its GL context on ``close`` but leaves MuJoCo's
+        render context to the garbage collector, which may free it later while another
+        environment's context is current and so blank that environment's frames.
+        """
+        renderer = getattr(self, "mujoco_renderer", None)
+        for viewer in getattr(renderer, "_viewers", {}).values():
+            con = getattr(viewer, "con", None)
+            if con is not None and hasattr(viewer, "make_context_current"):
+                viewer.make_context_current()
+                con.free()
+        super().close()
 
     @property
     def obstacle_pos(self) -> NDArray[np.float64]:
