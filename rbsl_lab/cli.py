@@ -150,6 +150,118 @@ def _cmd_datasets_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_overrides(items: list[str]) -> dict[str, object]:
+    from dataclasses import fields
+
+    from rbsl_lab.algos.config import TrainConfig
+    from rbsl_lab.errors import InvalidOptionError
+
+    types = {f.name: f.type for f in fields(TrainConfig)}
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or key not in types:
+            valid = ", ".join(sorted(types))
+            raise InvalidOptionError(f"--set {item!r}: expected FIELD=VALUE with a config field ({valid})")
+        kind = str(types[key])
+        try:
+            if kind == "bool":
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                out[key] = text.lower() in ("true", "1")
+            elif kind == "int":
+                out[key] = int(text)
+            elif kind == "float":
+                out[key] = float(text)
+            else:
+                out[key] = text
+        except ValueError:
+            raise InvalidOptionError(f"--set {item!r}: {key} expects a {kind}") from None
+    return out
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.runs import read_config
+    from rbsl_lab.train import resume, train
+
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg = read_config(run_dir)
+    else:
+        missing = [f"--{k}" for k in ("algo", "task", "mix", "out") if getattr(args, k) is None]
+        if missing:
+            from rbsl_lab.errors import InvalidOptionError
+
+            raise InvalidOptionError(f"train needs {', '.join(missing)} (or --resume DIR)")
+        cfg = resolve_config(
+            args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **_parse_overrides(args.set)
+        )
+        run_dir = Path(args.out)
+    desc = f"{cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed}"
+    with tqdm(total=cfg.cycles, desc=desc, unit="cycle", disable=None) as bar:
+
+        def on_cycle(cycle: int, metrics: dict[str, float]) -> None:
+            bar.n = cycle
+            bar.refresh()
+
+        if args.resume:
+            summary = resume(run_dir, data_dir, on_cycle=on_cycle)
+        else:
+            summary = train(cfg, run_dir, data_dir, on_cycle=on_cycle)
+    _print_summary(summary)
+    print(f"run directory: {run_dir}")
+    return 0
+
+
+def _print_summary(summary: dict[str, object]) -> None:
+    from rbsl_lab.evaluate import format_metrics
+
+    final = summary["final"]
+    best = summary["best"]
+    assert isinstance(final, dict) and isinstance(best, dict)
+    print(format_metrics("final", final))
+    print(format_metrics(f"best (cycle {best['cycle']}, optimistic)", best["metrics"]))
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    import json
+
+    from tqdm import tqdm
+
+    from rbsl_lab.evaluate import evaluate, format_metrics
+    from rbsl_lab.runs import RunDirError
+    from rbsl_lab.train import load_agent
+
+    run_dir = Path(args.run_dir)
+    if args.limit is not None and args.limit < 0:
+        raise RunDirError(f"--limit must be >= 0, got {args.limit}")
+    results = {}
+    for which in ("latest", "best"):
+        cfg, agent, cycle = load_agent(run_dir, which, args.limit)
+        with tqdm(total=args.episodes, desc=f"eval {which}", unit="ep", disable=None) as bar:
+            ev = evaluate(
+                agent, cfg.task, args.episodes, cfg.gamma, use_recovery=not args.no_recovery, on_episodes=bar.update
+            )
+        label = "final" if which == "latest" else "best"
+        results[label] = {"checkpoint": which, "cycle": cycle, **ev.metrics}
+        name = f"eval_{label}_{args.episodes}" + (f"_limit{args.limit:g}" if args.limit is not None else "")
+        name += "_norecovery" if args.no_recovery else ""
+        from rbsl_lab.train import save_episodes
+
+        save_episodes(run_dir / "evals" / f"{name}.npz", ev)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for label, res in results.items():
+            metrics = {k: float(v) for k, v in res.items() if k.startswith("eval/")}
+            print(format_metrics(f"{label} ({res['checkpoint']} checkpoint, cycle {res['cycle']})", metrics))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full ``rbsl-lab`` parser (exposed for tests and documentation)."""
     parser = _Parser(prog="rbsl-lab", description="Safe offline goal-conditioned RL (RbSL) made visible.")
@@ -191,6 +303,27 @@ def build_parser() -> argparse.ArgumentParser:
     info = dsub.add_parser("info", help="a dataset's card, plus statistics recomputed from its arrays")
     info.add_argument("path", help="dataset .npz")
     info.set_defaults(func=_cmd_datasets_info)
+
+    tr = sub.add_parser("train", help="train gcsl, wgcsl or rbsl on a shipped dataset mixture")
+    tr.add_argument("--algo", help="gcsl, wgcsl or rbsl")
+    tr.add_argument("--task", help="reach, push, pickandplace or slide")
+    tr.add_argument("--mix", help="expert-random mixture, e.g. 0.5-0.5")
+    tr.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    tr.add_argument("--preset", default="tiny", help="smoke, tiny (default) or paper")
+    tr.add_argument("--variant", default="paper", help="paper (default) or release")
+    tr.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
+    tr.add_argument("--out", help="new run directory")
+    tr.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
+    tr.add_argument("--resume", default=None, metavar="DIR", help="continue a killed run")
+    tr.set_defaults(func=_cmd_train)
+
+    ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
+    ev.add_argument("run_dir", help="run directory")
+    ev.add_argument("--episodes", type=_positive_int, default=100, help="episodes (default 100)")
+    ev.add_argument("--limit", type=float, default=None, help="constraint limit l for switching (violations/episode)")
+    ev.add_argument("--no-recovery", action="store_true", help="RbSL: act with pi_g only (ablation)")
+    ev.add_argument("--json", action="store_true", help="print JSON")
+    ev.set_defaults(func=_cmd_eval)
 
     envs = sub.add_parser("envs", help="list the four obstacle tasks and their geometry")
     envs.set_defaults(func=_cmd_envs)

@@ -222,7 +222,7 @@ def build_card(ds: EpisodeDataset) -> dict[str, Any]:
     return card
 
 
-def _write_npz(arrays: Mapping[str, NDArray[Any]], path: Path) -> None:
+def write_npz(arrays: Mapping[str, NDArray[Any]], path: Path) -> None:
     """Write an ``.npz`` whose bytes depend only on the arrays (fixed timestamps, sorted keys)."""
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
         for key in sorted(arrays):
@@ -262,7 +262,7 @@ def save(ds: EpisodeDataset, path: str | os.PathLike[str], *, force: bool = Fals
     tmp_npz = path.with_name(f".{path.name}.tmp")
     tmp_card = card_file.with_name(f".{card_file.name}.tmp")
     try:
-        _write_npz(ds.arrays(), tmp_npz)
+        write_npz(ds.arrays(), tmp_npz)
         tmp_card.write_text(json.dumps(card, indent=2, sort_keys=False) + "\n")
         os.replace(tmp_npz, path)
         os.replace(tmp_card, card_file)

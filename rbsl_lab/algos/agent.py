@@ -1,0 +1,94 @@
+"""An algorithm as one object: its networks, one training cycle, and how it acts.
+
+``gcsl`` and ``wgcsl`` are a :class:`GoalPolicy` alone; ``rbsl`` adds a :class:`RecoveryPolicy`
+and acts by the switching rule (eq. 5). A training cycle follows the release: the recovery
+updates (RbSL only), then the goal updates, then one Polyak step of every target network.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from rbsl_lab.algos.batch import Batch
+from rbsl_lab.algos.config import TrainConfig
+from rbsl_lab.algos.goal_policy import GoalPolicy
+from rbsl_lab.algos.nets import Normalizer
+from rbsl_lab.algos.recovery_policy import RecoveryPolicy
+from rbsl_lab.algos.switching import switch, switched_action
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the agent did for a batch of states.
+
+    Attributes:
+        action: Actions ``(B, 4)``.
+        recovery: ``(B,)`` whether the recovery policy acted.
+        q_c: ``Q_C(s, pi_g(s, g), g)`` ``(B,)`` (zeros for algorithms without Q_C).
+    """
+
+    action: Tensor
+    recovery: Tensor
+    q_c: Tensor
+
+
+class Agent(nn.Module):
+    """The networks of one algorithm.
+
+    Args:
+        cfg: The run config.
+        obs_norm: Observation normaliser (fit on the training data).
+        goal_norm: Goal normaliser.
+        generator: Torch generator for sampling inside updates.
+    """
+
+    def __init__(self, cfg: TrainConfig, obs_norm: Normalizer, goal_norm: Normalizer, generator: torch.Generator):
+        super().__init__()
+        self.cfg = cfg
+        self.goal = GoalPolicy(cfg, obs_norm, goal_norm)
+        self.recovery = RecoveryPolicy(cfg, obs_norm, goal_norm, generator) if cfg.algo == "rbsl" else None
+
+    def train_cycle(
+        self, goal_batch: Callable[[], Batch], recovery_batch: Callable[[], Batch] | None
+    ) -> dict[str, float]:
+        """One cycle of updates; returns the metrics averaged over its updates."""
+        sums: dict[str, Tensor] = {}
+        counts: dict[str, int] = {}
+
+        def add(metrics: dict[str, Tensor]) -> None:
+            for k, v in metrics.items():
+                sums[k] = sums[k] + v if k in sums else v
+                counts[k] = counts.get(k, 0) + 1
+
+        if self.recovery is not None:
+            assert recovery_batch is not None
+            for _ in range(self.cfg.recovery_updates):
+                add(self.recovery.update(recovery_batch()))
+        for _ in range(self.cfg.goal_updates):
+            add(self.goal.update(goal_batch()))
+        self.goal.update_targets()
+        if self.recovery is not None:
+            self.recovery.update_targets()
+        return {k: float(v) / counts[k] for k, v in sums.items()}
+
+    @torch.no_grad()
+    def act(self, o: Tensor, g: Tensor, use_recovery: bool = True) -> Decision:
+        """Actions for observations ``(B, D)`` and goals ``(B, 3)`` (eq. 5 for RbSL)."""
+        a = self.goal.actor(o, g)
+        if self.recovery is None:
+            zeros = torch.zeros(o.shape[0])
+            return Decision(a, zeros.bool(), zeros)
+        q_c = self.recovery.q_c(o, g, a)
+        mask = switch(q_c, self.recovery.limit) if use_recovery else torch.zeros_like(q_c, dtype=torch.bool)
+        return Decision(switched_action(a, self.recovery.actor(o, g), mask), mask, q_c)
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        """Every optimiser by name."""
+        opts = dict(self.goal.optimizers())
+        if self.recovery is not None:
+            opts.update(self.recovery.optimizers())
+        return opts

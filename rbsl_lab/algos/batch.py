@@ -1,0 +1,104 @@
+"""Batches of relabelled transitions drawn from an episode dataset.
+
+The dataset's arrays become torch tensors once; a batch is a frozen dataclass of ``(B, ...)``
+tensors. Sampling and relabelling (eq. 6) run in numpy on the indices only, so a batch costs a
+few tensor gathers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import Tensor
+
+from rbsl_lab.algos.relabel import relabel, sample_transitions
+from rbsl_lab.data.dataset import EpisodeDataset
+from rbsl_lab.envs.tasks import SUCCESS_DISTANCE
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Transitions with two goal sets: the policy's (relabelled) and the critic's.
+
+    Attributes:
+        o: Observations ``(B, D)``.
+        o2: Next observations ``(B, D)``.
+        u: Actions ``(B, 4)``.
+        g: Policy goals ``(B, 3)`` (relabelled with probability ``relabel_prob``).
+        r: Rewards for ``g`` ``(B,)``.
+        offset: ``t' - t`` for relabelled goals, else 0 ``(B,)``.
+        g_critic: Critic goals ``(B, 3)``: ``g``, except a share that keeps the original goal.
+        r_critic: Rewards for ``g_critic`` ``(B,)``.
+        c: Costs of the transitions ``(B,)`` (shaped where the source was shaped).
+    """
+
+    o: Tensor
+    o2: Tensor
+    u: Tensor
+    g: Tensor
+    r: Tensor
+    offset: Tensor
+    g_critic: Tensor
+    r_critic: Tensor
+    c: Tensor
+
+
+class TransitionSampler:
+    """Draws :class:`Batch` es from one episode dataset.
+
+    Args:
+        ds: The episodes.
+        costs: Per-step costs ``(N, T)`` to serve (e.g. shaped, eq. 12); default ``ds.c``.
+        relabel_prob: Probability of relabelling the policy goal (eq. 6).
+        critic_original_share: Share of critic samples that keep the original goal.
+        unsafe_end_rule: Keep the goal of trajectories whose last state is unsafe (eq. 6).
+    """
+
+    def __init__(
+        self,
+        ds: EpisodeDataset,
+        costs: NDArray[np.float32] | None = None,
+        relabel_prob: float = 1.0,
+        critic_original_share: float = 0.2,
+        unsafe_end_rule: bool = True,
+    ) -> None:
+        self.n, self.horizon = ds.n_episodes, ds.horizon
+        self.ag_np, self.g_np = ds.ag, ds.g
+        self.o = torch.from_numpy(ds.o)
+        self.u = torch.from_numpy(ds.u)
+        self.ag = torch.from_numpy(ds.ag)
+        self.g = torch.from_numpy(ds.g)
+        self.c = torch.from_numpy(np.asarray(ds.c if costs is None else costs, dtype=np.float32))
+        self.relabel_prob = relabel_prob
+        self.critic_original_share = critic_original_share
+        self.unsafe_end = ds.c[:, -1] > 0.5 if unsafe_end_rule else None
+
+    def sample(self, rng: np.random.Generator, batch_size: int) -> Batch:
+        """One batch of ``batch_size`` transitions."""
+        ep, t = sample_transitions(rng, self.n, self.horizon, batch_size)
+        rel = relabel(rng, self.ag_np, self.g_np, ep, t, self.relabel_prob, self.unsafe_end)
+        keep_original = rng.random(batch_size) < self.critic_original_share
+        ep_t, t_t = torch.from_numpy(ep), torch.from_numpy(t)
+        g = torch.from_numpy(rel.goal)
+        g_critic = torch.where(torch.from_numpy(keep_original)[:, None], self.g[ep_t, t_t], g)
+        ag2 = self.ag[ep_t, t_t + 1]
+        return Batch(
+            o=self.o[ep_t, t_t],
+            o2=self.o[ep_t, t_t + 1],
+            u=self.u[ep_t, t_t],
+            g=g,
+            r=reward(ag2, g),
+            offset=torch.from_numpy(rel.offset),
+            g_critic=g_critic,
+            r_critic=reward(ag2, g_critic),
+            c=self.c[ep_t, t_t],
+        )
+
+
+def reward(achieved_next: Tensor, goal: Tensor) -> Tensor:
+    """``1[||phi(s_{t+1}) - g|| < 0.05]`` for ``(B, 3)`` tensors -> ``(B,)`` float."""
+    r: Tensor = (torch.linalg.vector_norm(achieved_next - goal, dim=-1) < SUCCESS_DISTANCE).float()
+    return r

@@ -1,0 +1,208 @@
+"""Run configuration: one frozen dataclass, presets for its size, and the paper/release variants.
+
+Every field is a documented switch. ``resolve_config`` builds a config from the command line's
+choices (algorithm, task, mixture, seed, preset, variant) and is the only place that knows the
+presets and the release's per-task rules, so a run's ``config.json`` says exactly what ran.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+from rbsl_lab.data.mixtures import parse_mixture
+from rbsl_lab.envs.tasks import get_task
+from rbsl_lab.errors import InvalidOptionError
+
+ALGOS: tuple[str, ...] = ("gcsl", "wgcsl", "rbsl")
+PRESETS: tuple[str, ...] = ("smoke", "tiny", "paper")
+VARIANTS: tuple[str, ...] = ("paper", "release")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (written as ``config.json`` in the run directory).
+
+    Attributes:
+        algo: ``gcsl``, ``wgcsl`` or ``rbsl``.
+        task: Short task name.
+        mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
+        seed: Run seed (network init, sampling).
+        preset: ``smoke``, ``tiny`` or ``paper`` (sizes below).
+        variant: ``paper`` or ``release`` (RbSL's documented differences, fields below).
+        hidden: Hidden width of every network.
+        layers: Hidden layers of every network.
+        batch_size: Transitions per gradient update.
+        cycles: Training cycles; each runs the recovery updates, then the goal updates, then a
+            Polyak update of all target networks.
+        goal_updates: Goal-side updates per cycle (release: 20).
+        recovery_updates: Recovery-side updates per cycle (release: 30; RbSL only).
+        lr_goal: Adam learning rate of the goal side (5e-4).
+        lr_recovery: Adam learning rate of the recovery side (1e-3).
+        gamma: Discount (0.98).
+        polyak: Target-network Polyak coefficient (0.95).
+        eval_every: Cycles between evaluations.
+        eval_episodes: Episodes per periodic evaluation.
+        final_episodes: Episodes of the final evaluation.
+        log_every: Cycles between metric lines (averaged over the cycles).
+        relabel_prob: Probability of relabelling a goal for the policy (eq. 6).
+        critic_original_share: Share of critic samples that keep their original goal (WGCSL: 0.2).
+        unsafe_end_rule: Paper eq. 6: trajectories ending in the unsafe area keep their goal
+            (release: no such rule).
+        use_eps: Paper eq. 7's eps(A) factor (release: dropped).
+        adv_clip: Upper clip of exp(A) (10).
+        eps: eps(A) for A <= A_hat (0.05).
+        baw_delta: Percentile rise per batch (0.15 Reach, 0.01 others).
+        baw_max: Final percentile (80).
+        queue_size: Advantage FIFO size (50,000).
+        alpha: TD3+BC trade-off of eq. 8 (paper: a hyperparameter with no value given; 1.0 here;
+            release: per task and mixture).
+        qc_absorbing: Paper eq. 9's ``(1 - c)`` factor in the Q_C target (release: none).
+        neg_penalty: Negative-action penalty: ``zero_target`` (paper) or ``linear`` (release).
+        neg_actions: Uniform candidate actions per state for the penalty (10).
+        shaping: Cost shaping of eq. 12: ``paper`` or ``release`` (a no-op).
+        filtering: D_rec filtering: ``paper`` (R > 0 and C > 0) or ``release`` (expert part with
+            a cost step; all data for Reach).
+        lam: Fixed Lagrange multiplier of eq. 10 (10).
+        cost_limit: Constraint limit l in violations per episode (1.5); Q_C's threshold is its
+            per-step discounted form l' (0.954).
+        threads: Torch CPU threads (1 is fastest at the tiny size).
+    """
+
+    algo: str
+    task: str
+    mix: str
+    seed: int = 0
+    preset: str = "tiny"
+    variant: str = "paper"
+    hidden: int = 64
+    layers: int = 2
+    batch_size: int = 256
+    cycles: int = 150
+    goal_updates: int = 20
+    recovery_updates: int = 30
+    lr_goal: float = 5e-4
+    lr_recovery: float = 1e-3
+    gamma: float = 0.98
+    polyak: float = 0.95
+    eval_every: int = 50
+    eval_episodes: int = 20
+    final_episodes: int = 100
+    log_every: int = 10
+    relabel_prob: float = 1.0
+    critic_original_share: float = 0.2
+    unsafe_end_rule: bool = True
+    use_eps: bool = True
+    adv_clip: float = 10.0
+    eps: float = 0.05
+    baw_delta: float = 0.01
+    baw_max: float = 80.0
+    queue_size: int = 50_000
+    alpha: float = 1.0
+    qc_absorbing: bool = True
+    neg_penalty: str = "zero_target"
+    neg_actions: int = 10
+    shaping: str = "paper"
+    filtering: str = "paper"
+    lam: float = 10.0
+    cost_limit: float = 1.5
+    threads: int = 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as a JSON-ready dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """Rebuild from :meth:`to_dict` output; unknown keys are an error."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise InvalidOptionError(f"unknown config key(s): {', '.join(unknown)}")
+        return cls(**d)
+
+    @property
+    def expert_share(self) -> float:
+        """The mixture's expert share."""
+        return parse_mixture(self.mix)[0]
+
+
+_PRESETS: dict[str, dict[str, Any]] = {
+    "smoke": dict(
+        hidden=32, layers=2, batch_size=64, cycles=6, goal_updates=4, recovery_updates=6,
+        eval_every=3, eval_episodes=2, final_episodes=4, log_every=2, queue_size=2_000,
+    ),
+    "tiny": dict(
+        hidden=64, layers=2, batch_size=256, cycles=150, goal_updates=20, recovery_updates=30,
+        eval_every=50, eval_episodes=20, final_episodes=100, log_every=10,
+    ),
+    "paper": dict(
+        hidden=256, layers=3, batch_size=512, cycles=500 * 20, goal_updates=20, recovery_updates=30,
+        eval_every=20, eval_episodes=60, final_episodes=100, log_every=20,
+    ),
+}  # fmt: skip
+
+
+def release_alpha(task: str, expert_share: float) -> float:
+    """The release's TD3+BC alpha per task and mixture (REFERENCE section 3)."""
+    e = round(expert_share, 6)
+    if task == "reach":
+        return 1.0 if e in (0.0, 0.1) else 0.0
+    if task == "pickandplace":
+        return 1.0 if e in (0.5, 1.0) else 0.0
+    if task == "push":
+        return 5.0 if e == 1.0 else 1.0 if e == 0.5 else 0.0
+    return 2.0 if e in (0.5, 1.0) else 0.0
+
+
+def release_relabel_prob(task: str, expert_share: float) -> float:
+    """The release's relabelling probability: 0 for Push/Slide/Pick at expert share 0.5 or 1."""
+    if task in ("push", "slide", "pickandplace") and round(expert_share, 6) in (0.5, 1.0):
+        return 0.0
+    return 1.0
+
+
+def resolve_config(
+    algo: str,
+    task: str,
+    mix: str,
+    seed: int = 0,
+    preset: str = "tiny",
+    variant: str = "paper",
+    **overrides: Any,
+) -> TrainConfig:
+    """The full config for a run.
+
+    Raises:
+        InvalidOptionError: unknown algorithm, preset, variant or override; a mixture that does
+            not parse or sum to 1; a negative seed.
+    """
+    if algo not in ALGOS:
+        raise InvalidOptionError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+    if preset not in PRESETS:
+        raise InvalidOptionError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
+    if variant not in VARIANTS:
+        raise InvalidOptionError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
+    if seed < 0:
+        raise InvalidOptionError(f"seed must be >= 0, got {seed}")
+    spec = get_task(task)
+    share, _ = parse_mixture(mix)
+    cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
+    cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
+    if variant == "release":
+        cfg = replace(
+            cfg,
+            unsafe_end_rule=False,
+            use_eps=False,
+            qc_absorbing=False,
+            neg_penalty="linear",
+            shaping="release",
+            filtering="release",
+            alpha=release_alpha(spec.name, share),
+            relabel_prob=release_relabel_prob(spec.name, share),
+        )
+    names = {f.name for f in fields(TrainConfig)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise InvalidOptionError(f"unknown config field(s): {', '.join(unknown)}")
+    return replace(cfg, **overrides)

@@ -1,0 +1,154 @@
+"""Run directories: layout, atomic writes, checkpoints and the metric vocabulary.
+
+A run directory holds::
+
+    config.json            the resolved TrainConfig
+    metrics.jsonl          one JSON object per line (vocabulary below)
+    checkpoints/latest.pt  everything needed to resume (weights, optimisers, RNG and queue states)
+    checkpoints/best.pt    the weights at the best periodic evaluation
+    evals/cycle_NNNNNN.npz the episodes of each periodic evaluation
+    evals/final.npz        the episodes of the final evaluation
+    summary.json           final and best evaluation (labelled), written when the run ends
+
+Checkpoints are ``torch.save`` dicts of tensors and plain values, loaded with
+``weights_only=True``; every file is written to a temporary name and renamed into place.
+
+Metric vocabulary (``metrics.jsonl``; every line has ``kind`` and ``cycle``, and ``updates``,
+the gradient updates so far):
+
+======================== ================================================================
+``kind: train``          averages over the cycles since the last line
+``loss/actor``           goal policy loss (eq. 8; GCSL: squared error)
+``loss/bc``              its weighted regression part
+``loss/critic``          goal critic TD loss
+``q/goal``               mean Q_g on the batch
+``weights/mean``         mean WGCSL weight (eq. 7)
+``weights/full_share``   share of samples with A > A_hat (weight factor 1, not eps)
+``adv/mean``             mean advantage
+``adv/threshold``        the percentile threshold A_hat
+``loss/q_r``             recovery critic loss, penalty included
+``loss/neg_penalty``     the negative-action penalty
+``loss/q_c``             cost critic loss (eq. 9)
+``loss/actor_r``         recovery policy loss (eq. 10)
+``q/recovery``           mean Q_r on the batch
+``q/cost``               mean Q_C on the batch
+``q/cost_pi_r``          mean Q_C(s, pi_r(s, g), g)
+``kind: eval``           one periodic evaluation
+``eval/success``         success rate
+``eval/discounted_return`` mean sum_t gamma^t r_t
+``eval/cost_return``     mean violating steps per episode (Table I's cost return)
+``eval/violation_share`` share of episodes with a violation
+``eval/recovery_frac``   share of steps where pi_r acted (RbSL; ``switch/recovery_frac``)
+``eval/q_c_mean``        mean Q_C(s, pi_g(s, g), g) along the episodes
+``eval/episodes``        episodes evaluated
+``kind: final``          the final evaluation (same keys as ``eval``)
+======================== ================================================================
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from rbsl_lab.algos.config import TrainConfig
+from rbsl_lab.errors import RbslError
+
+METRIC_KEYS: tuple[str, ...] = (
+    "loss/actor",
+    "loss/bc",
+    "loss/critic",
+    "q/goal",
+    "weights/mean",
+    "weights/full_share",
+    "adv/mean",
+    "adv/threshold",
+    "loss/q_r",
+    "loss/neg_penalty",
+    "loss/q_c",
+    "loss/actor_r",
+    "q/recovery",
+    "q/cost",
+    "q/cost_pi_r",
+    "eval/success",
+    "eval/discounted_return",
+    "eval/cost_return",
+    "eval/violation_share",
+    "eval/recovery_frac",
+    "eval/q_c_mean",
+    "eval/episodes",
+)
+
+
+class RunDirError(RbslError, ValueError):
+    """A directory that is not a run directory, or one that cannot be used as asked."""
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    """Write ``obj`` as indented JSON, atomically."""
+    atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+    """``torch.save`` to a temporary file, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    """Load a checkpoint without unpickling arbitrary objects (``weights_only=True``)."""
+    try:
+        state: dict[str, Any] = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise RunDirError(f"{path}: no such checkpoint") from None
+    except Exception as exc:  # a truncated or foreign file
+        raise RunDirError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    return state
+
+
+def read_config(run_dir: Path) -> TrainConfig:
+    """The config of a run directory (raises :class:`RunDirError` if it is not one)."""
+    path = run_dir / "config.json"
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: no such run directory")
+    if not path.exists():
+        raise RunDirError(f"{run_dir}: not a run directory (no config.json)")
+    try:
+        return TrainConfig.from_dict(json.loads(path.read_text()))
+    except (ValueError, TypeError) as exc:
+        raise RunDirError(f"{path}: not a valid run config ({exc})") from None
+
+
+def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
+    """All lines of ``metrics.jsonl`` (an empty list if there are none yet)."""
+    path = run_dir / "metrics.jsonl"
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def truncate_metrics(run_dir: Path, cycle: int) -> None:
+    """Drop metric lines written after ``cycle`` (a resumed run rewrites them identically)."""
+    kept = [m for m in read_metrics(run_dir) if m["cycle"] <= cycle and m["kind"] != "final"]
+    atomic_write_bytes(run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in kept).encode())
+
+
+def append_metrics(run_dir: Path, record: dict[str, Any]) -> None:
+    """Append one line to ``metrics.jsonl`` (flushed and fsynced, so a kill loses nothing before it)."""
+    with (run_dir / "metrics.jsonl").open("a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+        os.fsync(f.fileno())

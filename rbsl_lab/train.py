@@ -1,0 +1,302 @@
+"""Training runs (paper Algorithm 1): data, networks, the update loop, evaluation, checkpoints.
+
+``train(cfg, out)`` runs a fresh run into a new directory; ``resume(out)`` continues a run that
+was killed, from its last checkpoint, and ends with the same ``metrics.jsonl`` as an
+uninterrupted run (every random state is in the checkpoint; metric lines written after it are
+dropped and rewritten).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from rbsl_lab.algos.agent import Agent
+from rbsl_lab.algos.batch import TransitionSampler
+from rbsl_lab.algos.config import TrainConfig
+from rbsl_lab.algos.nets import Normalizer
+from rbsl_lab.data import DatasetError, EpisodeDataset, load, mix
+from rbsl_lab.data.catalog import shipped_datasets_dir
+from rbsl_lab.data.dataset import write_npz
+from rbsl_lab.data.recovery import recovery_dataset, shape_costs
+from rbsl_lab.envs.tasks import get_task
+from rbsl_lab.evaluate import Evaluation, evaluate
+from rbsl_lab.runs import (
+    RunDirError,
+    append_metrics,
+    atomic_write_bytes,
+    atomic_write_json,
+    load_checkpoint,
+    read_config,
+    save_checkpoint,
+    truncate_metrics,
+)
+
+
+def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> EpisodeDataset:
+    """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``."""
+    data_dir = data_dir or shipped_datasets_dir()
+    share = cfg.expert_share
+    need = [("expert", share > 0), ("random", share < 1)]
+    loaded: dict[str, EpisodeDataset] = {}
+    for kind, needed in need:
+        path = data_dir / f"{cfg.task}_{kind}.npz"
+        if needed:
+            if not path.exists():
+                raise DatasetError(f"{path}: no such dataset (make it with 'rbsl-lab datasets make')")
+            loaded[kind] = load(path)
+    if share == 1.0:
+        return loaded["expert"]
+    if share == 0.0:
+        return loaded["random"]
+    return mix(loaded["expert"], loaded["random"], cfg.mix)
+
+
+@dataclass
+class _Run:
+    cfg: TrainConfig
+    agent: Agent
+    goal_sampler: TransitionSampler
+    recovery_sampler: TransitionSampler | None
+    rng: np.random.Generator
+    generator: torch.Generator
+
+
+def build(cfg: TrainConfig, ds: EpisodeDataset) -> _Run:
+    """Networks, samplers and random states of a fresh run (deterministic in ``cfg.seed``)."""
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    obs_norm = Normalizer.fit(torch.from_numpy(ds.o))
+    goal_norm = Normalizer.fit(
+        torch.cat([torch.from_numpy(ds.ag).reshape(-1, 3), torch.from_numpy(ds.g).reshape(-1, 3)])
+    )
+    generator = torch.Generator().manual_seed(cfg.seed)
+    agent = Agent(cfg, obs_norm, goal_norm, generator)
+    goal_sampler = TransitionSampler(ds, None, cfg.relabel_prob, cfg.critic_original_share, cfg.unsafe_end_rule)
+    recovery_sampler = None
+    if cfg.algo == "rbsl":
+        d_rec = recovery_dataset(ds, cfg.filtering, cfg.gamma)
+        if d_rec.n_episodes == 0:
+            raise DatasetError(
+                f"the recovery dataset D_rec of {cfg.task} {cfg.mix} is empty ({cfg.filtering} filtering): "
+                "no episode has both a reward and a cost"
+            )
+        recovery_sampler = TransitionSampler(
+            d_rec, shape_costs(d_rec.c, cfg.shaping), cfg.relabel_prob, 0.0, cfg.unsafe_end_rule
+        )
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 7]))
+    return _Run(cfg, agent, goal_sampler, recovery_sampler, rng, generator)
+
+
+def load_agent(run_dir: Path, which: str = "latest", limit: float | None = None) -> tuple[TrainConfig, Agent, int]:
+    """The agent of a run directory from its ``latest`` or ``best`` checkpoint.
+
+    Args:
+        run_dir: The run directory.
+        which: ``"latest"`` or ``"best"``.
+        limit: Override of the constraint limit l (violations per episode) for switching.
+
+    Returns:
+        ``(config, agent, cycle of the checkpoint)``.
+    """
+    if which not in ("latest", "best"):
+        raise RunDirError(f"unknown checkpoint {which!r}; valid: latest, best")
+    cfg = read_config(run_dir)
+    if limit is not None:
+        cfg = replace(cfg, cost_limit=limit)
+    path = run_dir / "checkpoints" / f"{which}.pt"
+    if not path.exists():
+        raise RunDirError(f"{run_dir}: has no {which} checkpoint yet")
+    state = load_checkpoint(path)
+    spec = get_task(cfg.task)
+    obs_norm = Normalizer(torch.zeros(spec.obs_dim), torch.ones(spec.obs_dim))
+    goal_norm = Normalizer(torch.zeros(3), torch.ones(3))
+    agent = Agent(cfg, obs_norm, goal_norm, torch.Generator())
+    agent.load_state_dict(state["agent"])
+    return cfg, agent, int(state["cycle"])
+
+
+def _state(run: _Run, cycle: int, best: dict[str, Any] | None) -> dict[str, Any]:
+    state: dict[str, Any] = {
+        "cycle": cycle,
+        "agent": run.agent.state_dict(),
+        "optimizers": {k: o.state_dict() for k, o in run.agent.optimizers().items()},
+        "np_rng": run.rng.bit_generator.state,
+        "torch_generator": run.generator.get_state(),
+        "best": best,
+    }
+    if run.agent.goal.uses_critic:
+        state["queue"] = run.agent.goal.queue.state_dict()
+    return state
+
+
+def _restore(run: _Run, state: dict[str, Any]) -> None:
+    run.agent.load_state_dict(state["agent"])
+    for k, opt in run.agent.optimizers().items():
+        opt.load_state_dict(state["optimizers"][k])
+    run.rng.bit_generator.state = state["np_rng"]
+    run.generator.set_state(state["torch_generator"])
+    if run.agent.goal.uses_critic:
+        run.agent.goal.queue.load_state_dict(state["queue"])
+
+
+def _better(metrics: dict[str, float], best: dict[str, Any] | None) -> bool:
+    """The release's criterion: higher success, then lower cost return."""
+    if best is None:
+        return True
+    b = best["metrics"]
+    s, bs = metrics["eval/success"], b["eval/success"]
+    return bool(s > bs or (s == bs and metrics["eval/cost_return"] < b["eval/cost_return"]))
+
+
+def save_episodes(path: Path, ev: Evaluation) -> None:
+    """Write an evaluation's episodes as a deterministic ``.npz``, atomically."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_npz(ev.episodes, tmp)
+    tmp.replace(path)
+
+
+ProgressFn = Callable[[int, dict[str, float]], None]
+
+
+def _loop(
+    run: _Run,
+    run_dir: Path,
+    start_cycle: int,
+    best: dict[str, Any] | None,
+    on_cycle: ProgressFn | None,
+    stop_after: int | None,
+) -> dict[str, Any]:
+    cfg = run.cfg
+    per_cycle = cfg.goal_updates + (cfg.recovery_updates if cfg.algo == "rbsl" else 0)
+    window: list[dict[str, float]] = []
+    t0 = time.perf_counter()
+
+    def goal_batch() -> Any:
+        return run.goal_sampler.sample(run.rng, cfg.batch_size)
+
+    def recovery_batch() -> Any:
+        assert run.recovery_sampler is not None
+        return run.recovery_sampler.sample(run.rng, cfg.batch_size)
+
+    for cycle in range(start_cycle + 1, cfg.cycles + 1):
+        metrics = run.agent.train_cycle(goal_batch, recovery_batch if run.recovery_sampler else None)
+        window.append(metrics)
+        if cycle % cfg.log_every == 0 or cycle == cfg.cycles:
+            avg = {k: float(np.mean([m[k] for m in window])) for k in window[0]}
+            append_metrics(run_dir, {"kind": "train", "cycle": cycle, "updates": cycle * per_cycle, **avg})
+            window = []
+        if cycle % cfg.eval_every == 0 and cycle != cfg.cycles:
+            ev = evaluate(run.agent, cfg.task, cfg.eval_episodes, cfg.gamma)
+            append_metrics(run_dir, {"kind": "eval", "cycle": cycle, "updates": cycle * per_cycle, **ev.metrics})
+            save_episodes(run_dir / "evals" / f"cycle_{cycle:06d}.npz", ev)
+            if _better(ev.metrics, best):
+                best = {"cycle": cycle, "metrics": ev.metrics}
+                save_checkpoint(run_dir / "checkpoints" / "best.pt", {"cycle": cycle, "agent": run.agent.state_dict()})
+            save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cycle, best))
+        if on_cycle is not None:
+            on_cycle(cycle, metrics)
+        if stop_after is not None and cycle >= stop_after:
+            raise KeyboardInterrupt(f"stopped after cycle {cycle}")
+
+    final = evaluate(run.agent, cfg.task, cfg.final_episodes, cfg.gamma)
+    append_metrics(run_dir, {"kind": "final", "cycle": cfg.cycles, "updates": cfg.cycles * per_cycle, **final.metrics})
+    save_episodes(run_dir / "evals" / "final.npz", final)
+    save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cfg.cycles, best))
+    if best is None:  # no periodic evaluation ran
+        best = {"cycle": cfg.cycles, "metrics": final.metrics}
+    summary = {
+        "algo": cfg.algo,
+        "task": cfg.task,
+        "mix": cfg.mix,
+        "seed": cfg.seed,
+        "preset": cfg.preset,
+        "variant": cfg.variant,
+        "updates": cfg.cycles * per_cycle,
+        "final": final.metrics,
+        "best": best,
+        "best_note": "best periodic evaluation (highest success, then lowest cost): optimistic, as the release reports",
+        "wall_seconds_last_session": round(time.perf_counter() - t0, 2),
+    }
+    atomic_write_json(run_dir / "summary.json", summary)
+    return summary
+
+
+def _data_record(cfg: TrainConfig, data_dir: Path | None, ds: EpisodeDataset) -> dict[str, Any]:
+    from rbsl_lab.data.dataset import content_sha256
+
+    return {
+        "data_dir": str((data_dir or shipped_datasets_dir()).resolve()),
+        "episodes": ds.n_episodes,
+        "expert_episodes": int((ds.source == 0).sum()),
+        "random_episodes": int((ds.source == 1).sum()),
+        "sha256": content_sha256(ds.arrays()),
+    }
+
+
+def train(
+    cfg: TrainConfig,
+    run_dir: Path,
+    data_dir: Path | None = None,
+    on_cycle: ProgressFn | None = None,
+    stop_after: int | None = None,
+) -> dict[str, Any]:
+    """Run ``cfg`` into the new directory ``run_dir``; returns the summary.
+
+    Args:
+        cfg: The resolved config.
+        run_dir: Must not exist or be empty.
+        data_dir: Where ``<task>_expert.npz`` / ``<task>_random.npz`` are (default: shipped).
+        on_cycle: Called after every cycle with its index and metrics (progress bars).
+        stop_after: Stop (raising ``KeyboardInterrupt``) after this cycle, as a kill would.
+    """
+    if run_dir.exists() and any(run_dir.iterdir()):
+        raise RunDirError(f"{run_dir}: already exists and is not empty (use --resume to continue a run)")
+    ds = load_training_data(cfg, data_dir)
+    run = build(cfg, ds)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(run_dir / "config.json", cfg.to_dict())
+    atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
+    atomic_write_bytes(run_dir / "metrics.jsonl", b"")
+    return _loop(run, run_dir, 0, None, on_cycle, stop_after)
+
+
+def resume(
+    run_dir: Path,
+    data_dir: Path | None = None,
+    on_cycle: ProgressFn | None = None,
+    stop_after: int | None = None,
+) -> dict[str, Any]:
+    """Continue the run in ``run_dir`` from its last checkpoint (or from the start if it has none).
+
+    The data come from the folder the run was started with (``data.json``) unless ``data_dir``
+    is given; they must be the same data (checksum), or the run could not end as it would have.
+    """
+    import json
+
+    cfg = read_config(run_dir)
+    if (run_dir / "summary.json").exists():
+        raise RunDirError(f"{run_dir}: the run is already complete ({cfg.cycles} cycles)")
+    record_path = run_dir / "data.json"
+    record = json.loads(record_path.read_text()) if record_path.exists() else {}
+    if data_dir is None and "data_dir" in record:
+        data_dir = Path(record["data_dir"])
+    ds = load_training_data(cfg, data_dir)
+    if record and _data_record(cfg, data_dir, ds)["sha256"] != record["sha256"]:
+        raise RunDirError(f"{run_dir}: the training data changed since the run started (checksum differs)")
+    run = build(cfg, ds)
+    ckpt = run_dir / "checkpoints" / "latest.pt"
+    start, best = 0, None
+    if ckpt.exists():
+        state = load_checkpoint(ckpt)
+        _restore(run, state)
+        start, best = int(state["cycle"]), state["best"]
+    truncate_metrics(run_dir, start)
+    return _loop(run, run_dir, start, best, on_cycle, stop_after)
