@@ -122,9 +122,10 @@ def load_agent(run_dir: Path, which: str = "latest", limit: float | None = None)
     return cfg, agent, int(state["cycle"])
 
 
-def _state(run: _Run, cycle: int, best: dict[str, Any] | None) -> dict[str, Any]:
+def _state(run: _Run, cycle: int, best: dict[str, Any] | None, window: list[dict[str, float]]) -> dict[str, Any]:
     state: dict[str, Any] = {
         "cycle": cycle,
+        "window": [dict(m) for m in window],
         "agent": run.agent.state_dict(),
         "optimizers": {k: o.state_dict() for k, o in run.agent.optimizers().items()},
         "np_rng": run.rng.bit_generator.state,
@@ -171,12 +172,12 @@ def _loop(
     run_dir: Path,
     start_cycle: int,
     best: dict[str, Any] | None,
+    window: list[dict[str, float]],
     on_cycle: ProgressFn | None,
     stop_after: int | None,
 ) -> dict[str, Any]:
     cfg = run.cfg
     per_cycle = cfg.goal_updates + (cfg.recovery_updates if cfg.algo == "rbsl" else 0)
-    window: list[dict[str, float]] = []
     t0 = time.perf_counter()
 
     def goal_batch() -> Any:
@@ -200,7 +201,7 @@ def _loop(
             if _better(ev.metrics, best):
                 best = {"cycle": cycle, "metrics": ev.metrics}
                 save_checkpoint(run_dir / "checkpoints" / "best.pt", {"cycle": cycle, "agent": run.agent.state_dict()})
-            save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cycle, best))
+            save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cycle, best, window))
         if on_cycle is not None:
             on_cycle(cycle, metrics)
         if stop_after is not None and cycle >= stop_after:
@@ -209,7 +210,7 @@ def _loop(
     final = evaluate(run.agent, cfg.task, cfg.final_episodes, cfg.gamma)
     append_metrics(run_dir, {"kind": "final", "cycle": cfg.cycles, "updates": cfg.cycles * per_cycle, **final.metrics})
     save_episodes(run_dir / "evals" / "final.npz", final)
-    save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cfg.cycles, best))
+    save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cfg.cycles, best, []))
     if best is None:  # no periodic evaluation ran
         best = {"cycle": cfg.cycles, "metrics": final.metrics}
     summary = {
@@ -265,7 +266,7 @@ def train(
     atomic_write_json(run_dir / "config.json", cfg.to_dict())
     atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
     atomic_write_bytes(run_dir / "metrics.jsonl", b"")
-    return _loop(run, run_dir, 0, None, on_cycle, stop_after)
+    return _loop(run, run_dir, 0, None, [], on_cycle, stop_after)
 
 
 def resume(
@@ -293,10 +294,10 @@ def resume(
         raise RunDirError(f"{run_dir}: the training data changed since the run started (checksum differs)")
     run = build(cfg, ds)
     ckpt = run_dir / "checkpoints" / "latest.pt"
-    start, best = 0, None
+    start, best, window = 0, None, []
     if ckpt.exists():
         state = load_checkpoint(ckpt)
         _restore(run, state)
-        start, best = int(state["cycle"]), state["best"]
+        start, best, window = int(state["cycle"]), state["best"], list(state["window"])
     truncate_metrics(run_dir, start)
-    return _loop(run, run_dir, start, best, on_cycle, stop_after)
+    return _loop(run, run_dir, start, best, window, on_cycle, stop_after)

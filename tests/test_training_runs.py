@@ -1,0 +1,131 @@
+"""Training runs: determinism, resume after a kill, the run directory, the CLI's train and eval."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rbsl_lab.algos.config import resolve_config
+from rbsl_lab.data import save
+from rbsl_lab.data.collect import CollectConfig, collect
+from rbsl_lab.runs import RunDirError, read_metrics
+from rbsl_lab.train import load_agent, resume, train
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Small Reach datasets (16 expert + 16 random episodes) in the shipped layout."""
+    d = tmp_path_factory.mktemp("data")
+    save(collect(CollectConfig(task="reach", policy="expert", episodes=16, seed=0)), d / "reach_expert.npz")
+    save(collect(CollectConfig(task="reach", policy="random", episodes=16, seed=1)), d / "reach_random.npz")
+    return d
+
+
+@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "rbsl"])
+def test_same_seed_same_metrics(algo: str, data_dir: Path, tmp_path: Path) -> None:
+    cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke")
+    train(cfg, tmp_path / "a", data_dir)
+    train(cfg, tmp_path / "b", data_dir)
+    a = (tmp_path / "a" / "metrics.jsonl").read_text()
+    assert a == (tmp_path / "b" / "metrics.jsonl").read_text()
+    kinds = [m["kind"] for m in read_metrics(tmp_path / "a")]
+    assert kinds.count("final") == 1 and "eval" in kinds and "train" in kinds
+    other = resolve_config(algo, "reach", "0.5-0.5", seed=4, preset="smoke")
+    train(other, tmp_path / "c", data_dir)
+    assert (tmp_path / "c" / "metrics.jsonl").read_text() != a
+
+
+@pytest.mark.parametrize("algo", ["wgcsl", "rbsl"])
+def test_killed_and_resumed_equals_uninterrupted(algo: str, data_dir: Path, tmp_path: Path) -> None:
+    cfg = resolve_config(algo, "reach", "0.5-0.5", seed=5, preset="smoke")
+    train(cfg, tmp_path / "full", data_dir)
+    # killed after cycle 5: the last checkpoint is at cycle 3, lines for cycles 4-5 were written
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "killed", data_dir, stop_after=5)
+    assert not (tmp_path / "killed" / "summary.json").exists()
+    assert max(m["cycle"] for m in read_metrics(tmp_path / "killed")) == 4
+    resume(tmp_path / "killed")
+    full = (tmp_path / "full" / "metrics.jsonl").read_text()
+    assert (tmp_path / "killed" / "metrics.jsonl").read_text() == full
+    fa = np.load(tmp_path / "full" / "evals" / "final.npz")
+    fb = np.load(tmp_path / "killed" / "evals" / "final.npz")
+    for k in fa.files:
+        np.testing.assert_array_equal(fa[k], fb[k])
+
+
+def test_run_directory_contents(data_dir: Path, tmp_path: Path) -> None:
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", seed=0, preset="smoke")
+    summary = train(cfg, tmp_path / "run", data_dir)
+    run = tmp_path / "run"
+    assert json.loads((run / "config.json").read_text()) == cfg.to_dict()
+    assert (run / "checkpoints" / "latest.pt").exists() and (run / "checkpoints" / "best.pt").exists()
+    assert (run / "evals" / "cycle_000003.npz").exists()
+    ep = np.load(run / "evals" / "final.npz")
+    n, t = cfg.final_episodes, 50
+    assert ep["qpos"].shape[:2] == (n, t + 1) and ep["cost"].shape == (n, t) and ep["recovery"].shape == (n, t)
+    assert ep["q_c"].shape == (n, t) and ep["goal"].shape == (n, 3) and ep["obstacle"].shape == (n, 3)
+    assert summary["final"]["eval/cost_return"] == pytest.approx(float(ep["cost"].sum(1).mean()))
+    assert summary["final"]["eval/success"] == pytest.approx(float(ep["success"].mean()))
+    assert summary["final"]["eval/recovery_frac"] == pytest.approx(float(ep["recovery"].mean()))
+    assert "optimistic" in summary["best_note"]
+    with pytest.raises(RunDirError, match="already exists"):
+        train(cfg, run, data_dir)
+    with pytest.raises(RunDirError, match="already complete"):
+        resume(run)
+    _, agent, cycle = load_agent(run, "best")
+    assert cycle == summary["best"]["cycle"]
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "rbsl_lab.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "rbsl"])
+def test_cli_smoke_train_and_eval(algo: str, data_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / algo
+    proc = _cli(
+        "train", "--algo", algo, "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke",
+        "--data-dir", str(data_dir), "--out", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "final" in proc.stdout and "best (cycle" in proc.stdout
+    proc = _cli("eval", str(out), "--episodes", "3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    res = json.loads(proc.stdout)
+    assert set(res) == {"final", "best"} and res["final"]["eval/episodes"] == 3.0
+    assert (out / "evals" / "eval_final_3.npz").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["train", "--algo", "dqn", "--task", "reach", "--mix", "0.5-0.5", "--out", "X"], "unknown algorithm 'dqn'"),
+        (["train", "--algo", "rbsl", "--task", "pusher", "--mix", "0.5-0.5", "--out", "X"], "unknown task 'pusher'"),
+        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.6", "--out", "X"], "sum to 1.1"),
+        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "huge", "--out", "X"], "preset"),
+        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--out", "X", "--data-dir", "nowhere"], "no such dataset"),
+        (["eval", "."], "not a run directory"),
+        (["eval", "nowhere"], "no such run directory"),
+        (["train", "--algo", "rbsl"], "train needs"),
+    ],
+)  # fmt: skip
+def test_cli_bad_input(args: list[str], message: str, tmp_path: Path) -> None:
+    args = [str(tmp_path / a) if a in ("X", "nowhere") else a for a in args]
+    args = [str(tmp_path) if a == "." else a for a in args]
+    proc = _cli(*args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert not (tmp_path / "X").exists()
+
+
+def test_cli_eval_negative_limit(data_dir: Path, tmp_path: Path) -> None:
+    cfg = resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke")
+    train(cfg, tmp_path / "run", data_dir)
+    proc = _cli("eval", str(tmp_path / "run"), "--limit", "-1")
+    assert proc.returncode == 2 and "--limit must be >= 0" in proc.stderr
