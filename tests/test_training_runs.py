@@ -77,7 +77,7 @@ def test_run_directory_contents(data_dir: Path, tmp_path: Path) -> None:
         train(cfg, run, data_dir)
     with pytest.raises(RunDirError, match="already complete"):
         resume(run)
-    _, agent, cycle = load_agent(run, "best")
+    _, _agent, cycle = load_agent(run, "best")
     assert cycle == summary["best"]["cycle"]
 
 
@@ -101,19 +101,22 @@ def test_cli_smoke_train_and_eval(algo: str, data_dir: Path, tmp_path: Path) -> 
     assert (out / "evals" / "eval_final_3.npz").exists()
 
 
+_TRAIN = ["train", "--out", "X"]
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["train", "--algo", "dqn", "--task", "reach", "--mix", "0.5-0.5", "--out", "X"], "unknown algorithm 'dqn'"),
-        (["train", "--algo", "rbsl", "--task", "pusher", "--mix", "0.5-0.5", "--out", "X"], "unknown task 'pusher'"),
-        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.6", "--out", "X"], "sum to 1.1"),
-        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "huge", "--out", "X"], "preset"),
-        (["train", "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--out", "X", "--data-dir", "nowhere"], "no such dataset"),
+        ([*_TRAIN, "--algo", "dqn", "--task", "reach", "--mix", "0.5-0.5"], "unknown algorithm 'dqn'"),
+        ([*_TRAIN, "--algo", "rbsl", "--task", "pusher", "--mix", "0.5-0.5"], "unknown task 'pusher'"),
+        ([*_TRAIN, "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.6"], "sum to 1.1"),
+        ([*_TRAIN, "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "huge"], "preset"),
+        ([*_TRAIN, "--algo", "rbsl", "--task", "reach", "--mix", "0.5-0.5", "--data-dir", "nowhere"], "no such data"),
         (["eval", "."], "not a run directory"),
         (["eval", "nowhere"], "no such run directory"),
         (["train", "--algo", "rbsl"], "train needs"),
     ],
-)  # fmt: skip
+)
 def test_cli_bad_input(args: list[str], message: str, tmp_path: Path) -> None:
     args = [str(tmp_path / a) if a in ("X", "nowhere") else a for a in args]
     args = [str(tmp_path) if a == "." else a for a in args]
