@@ -32,6 +32,7 @@ class Batch:
         offset: ``t' - t`` for relabelled goals, else 0 ``(B,)``.
         g_critic: Critic goals ``(B, 3)``: ``g``, except a share that keeps the original goal.
         r_critic: Rewards for ``g_critic`` ``(B,)``.
+        critic_original: ``(B,)`` where ``g_critic`` is the original goal rather than ``g``.
         c: Costs of the transitions ``(B,)`` (shaped where the source was shaped).
     """
 
@@ -43,6 +44,7 @@ class Batch:
     offset: Tensor
     g_critic: Tensor
     r_critic: Tensor
+    critic_original: Tensor
     c: Tensor
 
 
@@ -80,10 +82,10 @@ class TransitionSampler:
         """One batch of ``batch_size`` transitions."""
         ep, t = sample_transitions(rng, self.n, self.horizon, batch_size)
         rel = relabel(rng, self.ag_np, self.g_np, ep, t, self.relabel_prob, self.unsafe_end)
-        keep_original = rng.random(batch_size) < self.critic_original_share
+        keep_original = torch.from_numpy(rng.random(batch_size) < self.critic_original_share)
         ep_t, t_t = torch.from_numpy(ep), torch.from_numpy(t)
         g = torch.from_numpy(rel.goal)
-        g_critic = torch.where(torch.from_numpy(keep_original)[:, None], self.g[ep_t, t_t], g)
+        g_critic = torch.where(keep_original[:, None], self.g[ep_t, t_t], g)
         ag2 = self.ag[ep_t, t_t + 1]
         return Batch(
             o=self.o[ep_t, t_t],
@@ -94,6 +96,7 @@ class TransitionSampler:
             offset=torch.from_numpy(rel.offset),
             g_critic=g_critic,
             r_critic=reward(ag2, g_critic),
+            critic_original=keep_original,
             c=self.c[ep_t, t_t],
         )
 

@@ -41,12 +41,12 @@ class GoalPolicy(nn.Module):
         self.uses_critic = cfg.algo != "gcsl"
         self.alpha = cfg.alpha if cfg.algo == "rbsl" else 0.0
         self.actor = Actor(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_goal)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_goal, fused=True)
         if self.uses_critic:
             self.critic = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
             self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
             self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-            self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr_goal)
+            self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr_goal, fused=True)
             self.queue = AdvantageQueue(cfg.queue_size, cfg.baw_delta, cfg.baw_max)
 
     def update(self, b: Batch) -> dict[str, Tensor]:
@@ -60,9 +60,15 @@ class GoalPolicy(nn.Module):
         cfg = self.cfg
         q_max = 1.0 / (1.0 - cfg.gamma)
         with torch.no_grad():
-            q_next = self.critic_target(b.o2, b.g_critic, self.actor_target(b.o2, b.g_critic))
-            y = torch.clamp(b.r_critic + cfg.gamma * q_next, 0.0, q_max)
+            # V'(s', g) serves the advantage and, where the critic's goal is g too, its target;
+            # only the rows with an original goal need a second target pass.
             v_next = self.critic_target(b.o2, b.g, self.actor_target(b.o2, b.g))
+            q_next = v_next.clone()
+            rows = torch.nonzero(b.critic_original).squeeze(1)
+            if rows.numel():
+                o2, gc = b.o2[rows], b.g_critic[rows]
+                q_next[rows] = self.critic_target(o2, gc, self.actor_target(o2, gc))
+            y = torch.clamp(b.r_critic + cfg.gamma * q_next, 0.0, q_max)
         q = self.critic(b.o, b.g_critic, b.u)
         critic_loss = ((q - y) ** 2).mean()
         self.critic_opt.zero_grad(set_to_none=True)

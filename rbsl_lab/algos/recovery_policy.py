@@ -51,9 +51,9 @@ class RecoveryPolicy(nn.Module):
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.q_r_target = copy.deepcopy(self.q_r).requires_grad_(False)
         self.q_c_target = copy.deepcopy(self.q_c).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_recovery)
-        self.q_r_opt = torch.optim.Adam(self.q_r.parameters(), lr=cfg.lr_recovery)
-        self.q_c_opt = torch.optim.Adam(self.q_c.parameters(), lr=cfg.lr_recovery)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_recovery, fused=True)
+        self.q_r_opt = torch.optim.Adam(self.q_r.parameters(), lr=cfg.lr_recovery, fused=True)
+        self.q_c_opt = torch.optim.Adam(self.q_c.parameters(), lr=cfg.lr_recovery, fused=True)
 
     def update(self, b: Batch) -> dict[str, Tensor]:
         """One step of Q_r, Q_C and pi_r; returns detached metrics."""
