@@ -32,7 +32,8 @@ class Batch:
         offset: ``t' - t`` for relabelled goals, else 0 ``(B,)``.
         g_critic: Critic goals ``(B, 3)``: ``g``, except a share that keeps the original goal.
         r_critic: Rewards for ``g_critic`` ``(B,)``.
-        critic_original: ``(B,)`` where ``g_critic`` is the original goal rather than ``g``.
+        critic_original: ``(B,)`` where ``g_critic`` is the original goal rather than ``g``;
+            elsewhere ``g_critic`` must equal ``g`` (the goal update shares one target pass).
         c: Costs of the transitions ``(B,)`` (shaped where the source was shaped).
     """
 

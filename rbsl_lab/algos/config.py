@@ -29,7 +29,8 @@ class TrainConfig:
         mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
         seed: Run seed (network init, sampling).
         preset: ``smoke``, ``tiny`` or ``paper`` (sizes below).
-        variant: ``paper`` or ``release`` (RbSL's documented differences, fields below).
+        variant: ``paper`` or ``release`` (RbSL's documented differences, fields below; the
+            baselines follow their authors' code under either).
         hidden: Hidden width of every network.
         layers: Hidden layers of every network.
         batch_size: Transitions per gradient update.
@@ -40,7 +41,7 @@ class TrainConfig:
         lr_goal: Adam learning rate of the goal side (5e-4).
         lr_recovery: Adam learning rate of the recovery side (1e-3).
         gamma: Discount (0.98).
-        polyak: Target-network Polyak coefficient (0.95).
+        polyak: Target-network Polyak coefficient (RbSL release 0.95; AWGCSL 0.9).
         eval_every: Cycles between evaluations.
         eval_episodes: Episodes per periodic evaluation.
         final_episodes: Episodes of the final evaluation.
@@ -48,7 +49,7 @@ class TrainConfig:
         relabel_prob: Probability of relabelling a goal for the policy (eq. 6).
         critic_original_share: Share of critic samples that keep their original goal (WGCSL: 0.2).
         unsafe_end_rule: Paper eq. 6: trajectories ending in the unsafe area keep their goal
-            (release: no such rule).
+            (RbSL only; the release and the baselines have no such rule).
         use_eps: Paper eq. 7's eps(A) factor (release: dropped).
         adv_clip: Upper clip of exp(A) (10).
         eps: eps(A) for A <= A_hat (0.05).
@@ -189,7 +190,11 @@ def resolve_config(
     share, _ = parse_mixture(mix)
     cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
     cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
-    if variant == "release":
+    if algo != "rbsl":
+        # The baselines as their authors built them: no unsafe-ending rule (it is RbSL's eq. 6),
+        # and AWGCSL's Polyak coefficient 0.9. The release variant concerns RbSL only.
+        cfg = replace(cfg, unsafe_end_rule=False, polyak=0.9 if algo == "wgcsl" else cfg.polyak)
+    elif variant == "release":
         cfg = replace(
             cfg,
             unsafe_end_rule=False,

@@ -17,8 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rbsl_lab.envs.tasks import SUCCESS_DISTANCE
-
 
 @dataclass(frozen=True)
 class Relabelled:
@@ -96,10 +94,3 @@ def relabel(
     u_relabel: NDArray[np.float64] = rng.random(size=int(ep.shape[0]))
     u_future: NDArray[np.float64] = rng.random(size=int(ep.shape[0]))
     return relabel_from_uniforms(ag, g, ep, t, u_relabel, u_future, prob, unsafe_end)
-
-
-def goal_reward(achieved_next: NDArray[np.float32], goal: NDArray[np.float32]) -> NDArray[np.float32]:
-    """The sparse 0/1 reward ``1[||phi(s_{t+1}) - g|| < 0.05]`` of ``(B, 3)`` arrays -> ``(B,)``."""
-    d = np.linalg.norm(achieved_next.astype(np.float64) - goal.astype(np.float64), axis=-1)
-    r: NDArray[np.float32] = (d < SUCCESS_DISTANCE).astype(np.float32)
-    return r
