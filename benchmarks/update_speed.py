@@ -59,7 +59,7 @@ def measure(algo: str, preset: str, seconds: float, threads: int) -> float:
         assert run.recovery_sampler is not None
         return run.recovery_sampler.sample(run.rng, cfg.batch_size)
 
-    per_cycle = cfg.goal_updates + (cfg.recovery_updates if algo == "rbsl" else 0)
+    per_cycle = cfg.updates_per_cycle
     run.agent.train_cycle(goal_batch, rec_batch if run.recovery_sampler else None)  # warm up
     cycles, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -72,7 +72,7 @@ def main() -> None:
     """Print updates/s per algorithm and preset, and the ratio to the release's RbSL."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=5.0, help="timing budget per cell")
-    parser.add_argument("--algos", default="gcsl,wgcsl,rbsl")
+    parser.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl")
     parser.add_argument("--presets", default="tiny,paper")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: 1 tiny, 2 paper)")
     args = parser.parse_args()

@@ -18,7 +18,7 @@ the gradient updates so far):
 
 ======================== ================================================================
 ``kind: train``          averages over the cycles since the last line
-``loss/actor``           goal policy loss (eq. 8; GCSL: squared error)
+``loss/actor``           goal policy loss (eq. 8; GCSL: squared error; GoFAR: weighted regression; AM: -Q + lambda Q_C)
 ``loss/bc``              its weighted regression part
 ``loss/critic``          goal critic TD loss
 ``q/goal``               mean Q_g on the batch
@@ -33,6 +33,14 @@ the gradient updates so far):
 ``q/recovery``           mean Q_r on the batch
 ``q/cost``               mean Q_C on the batch
 ``q/cost_pi_r``          mean Q_C(s, pi_r(s, g), g)
+``loss/value``           GoFAR value loss ((1 - gamma) V(s_0) + chi^2 term)
+``reward/disc_mean``     GoFAR mean discriminator reward
+``loss/disc``            GoFAR discriminator cross-entropy
+``loss/disc_gp``         GoFAR discriminator gradient penalty
+``loss/conservative``    AM-lag conservative term (Q of softmax-sampled uniform actions)
+``q/cost_pi``            AM-lag mean Q_C(s, pi(s, g), g)
+``lagrange/multiplier``  AM-lag Lagrange multiplier used by the updates (mean over the window)
+``lagrange/multiplier_next`` AM-lag multiplier after the window's last update
 ``kind: eval``           one periodic evaluation
 ``eval/success``         success rate
 ``eval/discounted_return`` mean sum_t gamma^t r_t
@@ -73,6 +81,14 @@ METRIC_KEYS: tuple[str, ...] = (
     "q/recovery",
     "q/cost",
     "q/cost_pi_r",
+    "loss/value",
+    "reward/disc_mean",
+    "loss/disc",
+    "loss/disc_gp",
+    "loss/conservative",
+    "q/cost_pi",
+    "lagrange/multiplier",
+    "lagrange/multiplier_next",
     "eval/success",
     "eval/discounted_return",
     "eval/cost_return",

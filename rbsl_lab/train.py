@@ -77,7 +77,8 @@ def build(cfg: TrainConfig, ds: EpisodeDataset) -> _Run:
         torch.cat([torch.from_numpy(ds.ag).reshape(-1, 3), torch.from_numpy(ds.g).reshape(-1, 3)])
     )
     generator = torch.Generator().manual_seed(cfg.seed)
-    agent = Agent(cfg, obs_norm, goal_norm, generator)
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 7]))
+    agent = Agent(cfg, obs_norm, goal_norm, generator, rng)
     goal_sampler = TransitionSampler(ds, None, cfg.relabel_prob, cfg.critic_original_share, cfg.unsafe_end_rule)
     recovery_sampler = None
     if cfg.algo == "rbsl":
@@ -90,7 +91,6 @@ def build(cfg: TrainConfig, ds: EpisodeDataset) -> _Run:
         recovery_sampler = TransitionSampler(
             d_rec, shape_costs(d_rec.c, cfg.shaping), cfg.relabel_prob, 0.0, cfg.unsafe_end_rule
         )
-    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 7]))
     return _Run(cfg, agent, goal_sampler, recovery_sampler, rng, generator)
 
 
@@ -132,8 +132,7 @@ def _state(run: _Run, cycle: int, best: dict[str, Any] | None, window: list[dict
         "torch_generator": run.generator.get_state(),
         "best": best,
     }
-    if run.agent.goal.uses_critic:
-        state["queue"] = run.agent.goal.queue.state_dict()
+    state["extra"] = run.agent.goal.extra_state()
     return state
 
 
@@ -143,8 +142,7 @@ def _restore(run: _Run, state: dict[str, Any]) -> None:
         opt.load_state_dict(state["optimizers"][k])
     run.rng.bit_generator.state = state["np_rng"]
     run.generator.set_state(state["torch_generator"])
-    if run.agent.goal.uses_critic:
-        run.agent.goal.queue.load_state_dict(state["queue"])
+    run.agent.goal.load_extra_state(state["extra"])
 
 
 def _better(metrics: dict[str, float], best: dict[str, Any] | None) -> bool:
@@ -177,7 +175,7 @@ def _loop(
     stop_after: int | None,
 ) -> dict[str, Any]:
     cfg = run.cfg
-    per_cycle = cfg.goal_updates + (cfg.recovery_updates if cfg.algo == "rbsl" else 0)
+    per_cycle = cfg.updates_per_cycle
     t0 = time.perf_counter()
 
     def goal_batch() -> Any:

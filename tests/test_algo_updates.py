@@ -64,8 +64,10 @@ def _batch(seed: int = 0, b: int = B, original_share: float = 0.0) -> Batch:
     original = torch.rand(b, generator=gen) < original_share
     g_critic = torch.where(original[:, None], torch.randn(b, 3, generator=gen), g)
     r_critic = torch.where(original, (torch.rand(b, generator=gen) < 0.5).float(), r)
+    o0 = torch.randn(b, OBS_DIM, generator=gen)
+    ag = torch.randn(b, 3, generator=gen)
     return Batch(
-        o=o, o2=o2, u=u, g=g, r=r, offset=offset, g_critic=g_critic, r_critic=r_critic,
+        o=o, o2=o2, o0=o0, ag=ag, u=u, g=g, r=r, offset=offset, g_critic=g_critic, r_critic=r_critic,
         critic_original=original, c=c,
     )  # fmt: skip
 
@@ -427,7 +429,7 @@ def test_presets_and_baw_delta() -> None:
 @pytest.mark.parametrize(
     ("args", "kwargs"),
     [
-        (("gofar", "push", "0.5-0.5"), {}),
+        (("dqn", "push", "0.5-0.5"), {}),
         (("rbsl", "push", "0.5-0.5"), {"preset": "huge"}),
         (("rbsl", "push", "0.5-0.5"), {"variant": "mixed"}),
         (("rbsl", "push", "0.5-0.5"), {"not_a_field": 1}),

@@ -1,8 +1,10 @@
 """An algorithm as one object: its networks, one training cycle, and how it acts.
 
-``gcsl`` and ``wgcsl`` are a :class:`GoalPolicy` alone; ``rbsl`` adds a :class:`RecoveryPolicy`
-and acts by the switching rule (eq. 5). A training cycle follows the release: the recovery
-updates (RbSL only), then the goal updates, then one Polyak step of every target network.
+``gcsl`` and ``wgcsl`` are a :class:`GoalPolicy` alone, ``gofar`` a :class:`GoFAR`, ``amlag`` an
+:class:`AMLag`; ``rbsl`` is a :class:`GoalPolicy` plus a :class:`RecoveryPolicy` and acts by the
+switching rule (eq. 5). A training cycle follows the release: the recovery updates (RbSL) or
+discriminator updates (GoFAR), then the goal updates, then one Polyak step of every target
+network.
 """
 
 from __future__ import annotations
@@ -10,12 +12,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
+from rbsl_lab.algos.amlag import AMLag, goal_chaining_permutation
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
 from rbsl_lab.algos.goal_policy import GoalPolicy
+from rbsl_lab.algos.gofar import GoFAR
 from rbsl_lab.algos.nets import Normalizer
 from rbsl_lab.algos.recovery_policy import RecoveryPolicy
 from rbsl_lab.algos.switching import switch, switched_action
@@ -44,12 +49,27 @@ class Agent(nn.Module):
         obs_norm: Observation normaliser (fit on the training data).
         goal_norm: Goal normaliser.
         generator: Torch generator for sampling inside updates.
+        rng: Numpy generator for goal chaining (AM-lag).
     """
 
-    def __init__(self, cfg: TrainConfig, obs_norm: Normalizer, goal_norm: Normalizer, generator: torch.Generator):
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        obs_norm: Normalizer,
+        goal_norm: Normalizer,
+        generator: torch.Generator,
+        rng: np.random.Generator | None = None,
+    ):
         super().__init__()
         self.cfg = cfg
-        self.goal = GoalPolicy(cfg, obs_norm, goal_norm)
+        self.rng = rng if rng is not None else np.random.default_rng(cfg.seed)
+        self.goal: GoalPolicy | GoFAR | AMLag
+        if cfg.algo == "gofar":
+            self.goal = GoFAR(cfg, obs_norm, goal_norm, generator)
+        elif cfg.algo == "amlag":
+            self.goal = AMLag(cfg, obs_norm, goal_norm, generator)
+        else:
+            self.goal = GoalPolicy(cfg, obs_norm, goal_norm)
         self.recovery = RecoveryPolicy(cfg, obs_norm, goal_norm, generator) if cfg.algo == "rbsl" else None
 
     def train_cycle(
@@ -68,8 +88,17 @@ class Agent(nn.Module):
             assert recovery_batch is not None
             for _ in range(self.cfg.recovery_updates):
                 add(self.recovery.update(recovery_batch()))
+        goal = self.goal
+        if isinstance(goal, GoFAR):
+            for _ in range(self.cfg.disc_updates):
+                add(goal.update_discriminator(goal_batch()))
         for _ in range(self.cfg.goal_updates):
-            add(self.goal.update(goal_batch()))
+            if isinstance(goal, AMLag):
+                b = goal_batch()
+                chain = goal_chaining_permutation(self.rng, b.o.shape[0]) if self.cfg.goal_chaining else None
+                add(goal.update(b, chain))
+            else:
+                add(goal.update(goal_batch()))
         self.goal.update_targets()
         if self.recovery is not None:
             self.recovery.update_targets()
@@ -81,7 +110,8 @@ class Agent(nn.Module):
         a = self.goal.actor(o, g)
         if self.recovery is None:
             zeros = torch.zeros(o.shape[0])
-            return Decision(a, zeros.bool(), zeros)
+            q_c = self.goal.q_c(o, g, a) if isinstance(self.goal, AMLag) else zeros
+            return Decision(a, zeros.bool(), q_c)
         q_c = self.recovery.q_c(o, g, a)
         mask = switch(q_c, self.recovery.limit) if use_recovery else torch.zeros_like(q_c, dtype=torch.bool)
         return Decision(switched_action(a, self.recovery.actor(o, g), mask), mask, q_c)

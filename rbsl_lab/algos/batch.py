@@ -26,6 +26,8 @@ class Batch:
     Attributes:
         o: Observations ``(B, D)``.
         o2: Next observations ``(B, D)``.
+        o0: The first observation of each transition's episode ``(B, D)`` (GoFAR's V(s_0)).
+        ag: Achieved goals ``phi(s_t)`` ``(B, 3)``.
         u: Actions ``(B, 4)``.
         g: Policy goals ``(B, 3)`` (relabelled with probability ``relabel_prob``).
         r: Rewards for ``g`` ``(B,)``.
@@ -39,6 +41,8 @@ class Batch:
 
     o: Tensor
     o2: Tensor
+    o0: Tensor
+    ag: Tensor
     u: Tensor
     g: Tensor
     r: Tensor
@@ -91,6 +95,8 @@ class TransitionSampler:
         return Batch(
             o=self.o[ep_t, t_t],
             o2=self.o[ep_t, t_t + 1],
+            o0=self.o[ep_t, 0],
+            ag=self.ag[ep_t, t_t],
             u=self.u[ep_t, t_t],
             g=g,
             r=reward(ag2, g),

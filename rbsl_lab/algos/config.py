@@ -10,11 +10,12 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from rbsl_lab.algos.cost_critic import constraint_limit
 from rbsl_lab.data.mixtures import parse_mixture
-from rbsl_lab.envs.tasks import get_task
+from rbsl_lab.envs.tasks import HORIZON, get_task
 from rbsl_lab.errors import InvalidOptionError
 
-ALGOS: tuple[str, ...] = ("gcsl", "wgcsl", "rbsl")
+ALGOS: tuple[str, ...] = ("gcsl", "wgcsl", "gofar", "amlag", "rbsl")
 PRESETS: tuple[str, ...] = ("smoke", "tiny", "paper")
 VARIANTS: tuple[str, ...] = ("paper", "release")
 
@@ -24,7 +25,7 @@ class TrainConfig:
     """Everything that defines a training run (written as ``config.json`` in the run directory).
 
     Attributes:
-        algo: ``gcsl``, ``wgcsl`` or ``rbsl``.
+        algo: ``gcsl``, ``wgcsl``, ``gofar``, ``amlag`` or ``rbsl``.
         task: Short task name.
         mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
         seed: Run seed (network init, sampling).
@@ -67,6 +68,18 @@ class TrainConfig:
         lam: Fixed Lagrange multiplier of eq. 10 (10).
         cost_limit: Constraint limit l in violations per episode (1.5); Q_C's threshold is its
             per-step discounted form l' (0.954).
+        disc_updates: GoFAR: discriminator updates per cycle (20).
+        disc_lr: GoFAR: discriminator learning rate (5e-4).
+        disc_hidden: GoFAR: discriminator width (3 tanh layers; 256 in GoFAR).
+        grad_penalty: GoFAR: discriminator gradient-penalty weight (0.01).
+        goal_chaining: AM-lag: goal chaining on half the batch (release: off).
+        pid: AM-lag: adapt the multiplier with the PID Lagrangian (release: fixed).
+        pid_kp: AM-lag: proportional gain (10).
+        pid_ki: AM-lag: integral gain (0.003).
+        pid_kd: AM-lag: derivative gain (0.001).
+        lagrange_init: AM-lag: initial (release: fixed) multiplier (10).
+        amlag_threshold: AM-lag: the cost limit on Q_C's scale (paper: l' = 0.954 from
+            ``cost_limit``; release: 3.18).
         threads: Torch CPU threads (1 is fastest at the tiny size).
     """
 
@@ -107,6 +120,17 @@ class TrainConfig:
     filtering: str = "paper"
     lam: float = 10.0
     cost_limit: float = 1.5
+    disc_updates: int = 20
+    disc_lr: float = 5e-4
+    disc_hidden: int = 64
+    grad_penalty: float = 0.01
+    goal_chaining: bool = True
+    pid: bool = True
+    pid_kp: float = 10.0
+    pid_ki: float = 0.003
+    pid_kd: float = 0.001
+    lagrange_init: float = 10.0
+    amlag_threshold: float = 0.954
     threads: int = 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -123,6 +147,12 @@ class TrainConfig:
         return cls(**d)
 
     @property
+    def updates_per_cycle(self) -> int:
+        """Gradient updates per cycle: goal side, plus recovery (RbSL) or discriminator (GoFAR)."""
+        extra = {"rbsl": self.recovery_updates, "gofar": self.disc_updates}.get(self.algo, 0)
+        return self.goal_updates + extra
+
+    @property
     def expert_share(self) -> float:
         """The mixture's expert share."""
         return parse_mixture(self.mix)[0]
@@ -132,6 +162,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
     "smoke": dict(
         hidden=32, layers=2, batch_size=64, cycles=6, goal_updates=4, recovery_updates=6,
         eval_every=3, eval_episodes=2, final_episodes=4, log_every=2, queue_size=2_000,
+        disc_updates=4, disc_hidden=32,
     ),
     "tiny": dict(
         hidden=64, layers=2, batch_size=256, cycles=150, goal_updates=20, recovery_updates=30,
@@ -139,7 +170,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
     ),
     "paper": dict(
         hidden=256, layers=3, batch_size=512, cycles=500 * 20, goal_updates=20, recovery_updates=30,
-        eval_every=20, eval_episodes=60, final_episodes=100, log_every=20,
+        eval_every=20, eval_episodes=60, final_episodes=100, log_every=20, disc_hidden=256,
     ),
 }  # fmt: skip
 
@@ -190,10 +221,20 @@ def resolve_config(
     share, _ = parse_mixture(mix)
     cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
     cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
+    amlag_limit = constraint_limit(cfg.cost_limit, cfg.gamma, HORIZON)
     if algo != "rbsl":
         # The baselines as their authors built them: no unsafe-ending rule (it is RbSL's eq. 6),
-        # and AWGCSL's Polyak coefficient 0.9. The release variant concerns RbSL only.
-        cfg = replace(cfg, unsafe_end_rule=False, polyak=0.9 if algo == "wgcsl" else cfg.polyak)
+        # AWGCSL's Polyak coefficient 0.9, GoFAR without relabelling and with lr 1e-3, AM with
+        # HER's relabelling share 0.8. The release variant is RbSL's, except for AM-lag's.
+        cfg = replace(cfg, unsafe_end_rule=False)
+        if algo == "wgcsl":
+            cfg = replace(cfg, polyak=0.9)
+        if algo == "gofar":
+            cfg = replace(cfg, relabel_prob=0.0, critic_original_share=1.0, lr_goal=1e-3)
+        if algo == "amlag":
+            cfg = replace(cfg, relabel_prob=0.8, amlag_threshold=amlag_limit)
+            if variant == "release":
+                cfg = replace(cfg, pid=False, amlag_threshold=3.18, goal_chaining=False)
     elif variant == "release":
         cfg = replace(
             cfg,

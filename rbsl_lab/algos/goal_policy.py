@@ -104,6 +104,17 @@ class GoalPolicy(nn.Module):
             polyak(self.actor_target, self.actor, self.cfg.polyak)
             polyak(self.critic_target, self.critic, self.cfg.polyak)
 
+    def extra_state(self) -> dict[str, object]:
+        """State outside the networks and optimisers: the advantage queue."""
+        return {"queue": self.queue.state_dict()} if self.uses_critic else {}
+
+    def load_extra_state(self, state: dict[str, object]) -> None:
+        """Restore :meth:`extra_state`."""
+        if self.uses_critic:
+            queue = state["queue"]
+            assert isinstance(queue, dict)
+            self.queue.load_state_dict(queue)
+
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
         """Optimisers by name (for checkpoints)."""
         opts: dict[str, torch.optim.Optimizer] = {"goal_actor": self.actor_opt}
