@@ -26,7 +26,7 @@ def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return d
 
 
-@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "rbsl"])
+@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "gofar", "amlag", "rbsl"])
 def test_same_seed_same_metrics(algo: str, data_dir: Path, tmp_path: Path) -> None:
     cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke")
     train(cfg, tmp_path / "a", data_dir)
@@ -40,7 +40,7 @@ def test_same_seed_same_metrics(algo: str, data_dir: Path, tmp_path: Path) -> No
     assert (tmp_path / "c" / "metrics.jsonl").read_text() != a
 
 
-@pytest.mark.parametrize("algo", ["wgcsl", "rbsl"])
+@pytest.mark.parametrize("algo", ["wgcsl", "gofar", "amlag", "rbsl"])
 def test_killed_and_resumed_equals_uninterrupted(algo: str, data_dir: Path, tmp_path: Path) -> None:
     cfg = resolve_config(algo, "reach", "0.5-0.5", seed=5, preset="smoke")
     train(cfg, tmp_path / "full", data_dir)
@@ -85,7 +85,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "rbsl_lab.cli", *args], capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "rbsl"])
+@pytest.mark.parametrize("algo", ["gcsl", "wgcsl", "gofar", "amlag", "rbsl"])
 def test_cli_smoke_train_and_eval(algo: str, data_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / algo
     proc = _cli(
