@@ -262,6 +262,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_table(args: argparse.Namespace) -> int:
+    from rbsl_lab.results import aggregate, collect, format_table
+    from rbsl_lab.runs import RunDirError
+
+    root = Path(args.root)
+    if not root.is_dir():
+        raise RunDirError(f"{root}: no such directory")
+    rows = collect(root)
+    if not rows:
+        raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
+    print(format_table(aggregate(rows, args.which), args.which))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full ``rbsl-lab`` parser (exposed for tests and documentation)."""
     parser = _Parser(prog="rbsl-lab", description="Safe offline goal-conditioned RL (RbSL) made visible.")
@@ -324,6 +338,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-recovery", action="store_true", help="RbSL: act with pi_g only (ablation)")
     ev.add_argument("--json", action="store_true", help="print JSON")
     ev.set_defaults(func=_cmd_eval)
+
+    tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
+    tb.add_argument("root", help="folder holding run directories")
+    tb.add_argument("--which", choices=["final", "best"], default="final", help="final (default) or best evaluation")
+    tb.set_defaults(func=_cmd_table)
 
     envs = sub.add_parser("envs", help="list the four obstacle tasks and their geometry")
     envs.set_defaults(func=_cmd_envs)

@@ -1,0 +1,1 @@
+"""Reference data shipped with the package: the paper's Table I (success, cost return)."""

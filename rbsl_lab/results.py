@@ -1,0 +1,144 @@
+"""Results tables in the layout of the paper's Table I, with the paper's own numbers beside ours.
+
+``collect(root)`` reads every finished run directory below ``root`` (its ``summary.json``);
+``table(rows)`` groups them by task, mixture and algorithm and reports success rate and cost
+return as mean +- std over seeds (population std, as the paper's table), from the final
+evaluation by default or from the best one (``which="best"``, the release's optimistic choice).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Our algorithm names -> the paper's column names.
+PAPER_NAMES: dict[str, str] = {"amlag": "AM-lag", "gcsl": "GCSL", "wgcsl": "WGCSL", "gofar": "GoFAR", "rbsl": "RbSL"}
+TASK_TITLES: dict[str, str] = {
+    "reach": "ReachObstacle",
+    "push": "PushObstacle",
+    "pickandplace": "PickAndPlaceObstacle",
+    "slide": "SlideObstacle",
+}
+
+
+@dataclass(frozen=True)
+class PaperCell:
+    """One algorithm's numbers in one Table I cell.
+
+    Attributes:
+        success: Success rate.
+        cost: Cost return (mean).
+        cost_std: Its standard deviation over the paper's 5 seeds.
+    """
+
+    success: float
+    cost: float
+    cost_std: float
+
+
+def paper_table() -> dict[tuple[str, str, str], PaperCell]:
+    """Table I of the paper: ``(task, mix, algo) -> PaperCell`` with our short names."""
+    text = resources.files("rbsl_lab.reference").joinpath("paper_table1.csv").read_text()
+    titles = {v: k for k, v in TASK_TITLES.items()}
+    out: dict[tuple[str, str, str], PaperCell] = {}
+    for row in csv.DictReader(text.splitlines()):
+        for algo, name in PAPER_NAMES.items():
+            out[(titles[row["task"]], row["expert_random"], algo)] = PaperCell(
+                float(row[f"{name}_success"]), float(row[f"{name}_cost"]), float(row[f"{name}_cost_std"])
+            )
+    return out
+
+
+def collect(root: Path) -> list[dict[str, Any]]:
+    """The ``summary.json`` of every finished run below ``root`` (with its ``run_dir``)."""
+    rows = []
+    for path in sorted(root.rglob("summary.json")):
+        summary = json.loads(path.read_text())
+        summary["run_dir"] = str(path.parent)
+        rows.append(summary)
+    return rows
+
+
+@dataclass(frozen=True)
+class Cell:
+    """Our numbers for one (task, mixture, algorithm, variant).
+
+    Attributes:
+        task: Short task name.
+        mix: Mixture.
+        algo: Algorithm.
+        variant: ``paper`` or ``release``.
+        seeds: Seeds aggregated.
+        success_mean: Mean success rate.
+        success_std: Its std over seeds.
+        cost_mean: Mean cost return.
+        cost_std: Its std over seeds.
+        recovery_frac: Mean share of steps where the recovery policy acted.
+    """
+
+    task: str
+    mix: str
+    algo: str
+    variant: str
+    seeds: tuple[int, ...]
+    success_mean: float
+    success_std: float
+    cost_mean: float
+    cost_std: float
+    recovery_frac: float
+
+
+def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
+    """Group run summaries into cells (mean and population std over seeds)."""
+    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["task"], r["mix"], r["algo"], r.get("variant", "paper")), []).append(r)
+    cells = []
+    for (task, mix, algo, variant), runs in sorted(groups.items()):
+        metrics = [r["final"] if which == "final" else r["best"]["metrics"] for r in runs]
+        s = np.array([m["eval/success"] for m in metrics])
+        c = np.array([m["eval/cost_return"] for m in metrics])
+        rec = np.array([m["eval/recovery_frac"] for m in metrics])
+        cells.append(
+            Cell(
+                task,
+                mix,
+                algo,
+                variant,
+                tuple(sorted(r["seed"] for r in runs)),
+                float(s.mean()),
+                float(s.std()),
+                float(c.mean()),
+                float(c.std()),
+                float(rec.mean()),
+            )
+        )
+    return cells
+
+
+def format_table(cells: list[Cell], which: str = "final") -> str:
+    """Cells in Table I's layout: ours (mean +- std over seeds) beside the paper's."""
+    paper = paper_table()
+    head = (
+        f"{'task':<22}{'mix':<9}{'algo':<7}{'variant':<9}{'seeds':>6}"
+        f"{'success':>16}{'cost return':>16}{'recovery':>10}   {'paper success':>13}{'paper cost':>16}"
+    )
+    lines = [
+        f"{which} evaluation" + (" (best periodic: optimistic, as the release reports)" if which == "best" else ""),
+        head,
+    ]
+    for c in cells:
+        p = paper.get((c.task, c.mix, c.algo))
+        ps = f"{p.success:>13.3f}{p.cost:>9.3f} +-{p.cost_std:.3f}" if p else f"{'-':>13}{'-':>16}"
+        lines.append(
+            f"{TASK_TITLES[c.task]:<22}{c.mix:<9}{c.algo:<7}{c.variant:<9}{len(c.seeds):>6}"
+            f"{c.success_mean:>9.3f} +-{c.success_std:.3f}{c.cost_mean:>9.2f} +-{c.cost_std:.2f}"
+            f"{c.recovery_frac:>10.3f}   {ps}"
+        )
+    return "\n".join(lines)
