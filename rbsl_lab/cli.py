@@ -276,6 +276,45 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.results import aggregate, collect, format_table
+    from rbsl_lab.tour import format_rows, tour_task
+    from rbsl_lab.train import resume, train
+
+    print("1. The four tasks: the scripted cost-blind expert and the random policy")
+    rows = []
+    with tqdm(total=4 * 2 * args.tour_episodes, desc="tour", unit="ep", disable=None) as bar:
+        for name in ("reach", "push", "pickandplace", "slide"):
+            for policy in ("expert", "random"):
+                rows.append(tour_task(name, policy, args.tour_episodes, 0, on_episode=bar.update))
+    print(format_rows(rows))
+    print(f"\n2. WGCSL and RbSL on {args.task} {args.mix} (tiny preset, seed {args.seed}), shipped data")
+    root = Path(args.out)
+    for algo in ("wgcsl", "rbsl"):
+        cfg = resolve_config(algo, args.task, args.mix, args.seed, "tiny")
+        run_dir = root / f"{algo}_{cfg.task}_{cfg.mix}_s{cfg.seed}"
+        if (run_dir / "summary.json").exists():
+            print(f"{run_dir}: finished earlier, reusing it")
+            continue
+        with tqdm(total=cfg.cycles, desc=algo, unit="cycle", disable=None) as bar:
+
+            def on_cycle(cycle: int, metrics: dict[str, float]) -> None:
+                bar.n = cycle
+                bar.refresh()
+
+            if (run_dir / "config.json").exists():
+                resume(run_dir, on_cycle=on_cycle)
+            else:
+                train(cfg, run_dir, on_cycle=on_cycle)
+    print()
+    print(format_table(aggregate(collect(root))))
+    print(f"\nrun directories under {root}/ (rbsl-lab eval DIR, rbsl-lab table {root})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full ``rbsl-lab`` parser (exposed for tests and documentation)."""
     parser = _Parser(prog="rbsl-lab", description="Safe offline goal-conditioned RL (RbSL) made visible.")
@@ -343,6 +382,14 @@ def build_parser() -> argparse.ArgumentParser:
     tb.add_argument("root", help="folder holding run directories")
     tb.add_argument("--which", choices=["final", "best"], default="final", help="final (default) or best evaluation")
     tb.set_defaults(func=_cmd_table)
+
+    demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
+    demo.add_argument("--task", default="push", help="task for the training part (default push)")
+    demo.add_argument("--mix", default="0.5-0.5", help="mixture (default 0.5-0.5)")
+    demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    demo.add_argument("--tour-episodes", type=_positive_int, default=10, help="tour episodes per task and policy")
+    demo.add_argument("--out", default="runs/demo", help="where the two runs go (default runs/demo)")
+    demo.set_defaults(func=_cmd_demo)
 
     envs = sub.add_parser("envs", help="list the four obstacle tasks and their geometry")
     envs.set_defaults(func=_cmd_envs)
