@@ -4,8 +4,11 @@ Actionable Models is a DDPG-style goal-conditioned Q-learner:
 
 * target ``r + gamma * Q'(s', pi'(s', g), g)`` clamped to ``[0, 1 / (1 - gamma)]`` (0/1 rewards;
   the authors' -1/0 rewards and [-50, 0] are the same up to a shift);
-* goal chaining: the second half of the batch gets goals of other transitions (shuffled), with
-  the current ``Q(s, a, g)`` as their reward;
+* goal chaining: the second half of the batch gets goals of other transitions, with the current
+  ``Q(s, a, g)`` as their reward. The authors' code adds it to ``gamma * Q'`` on their -1/0
+  scale, where it makes chained goals look worse; on rbsl_lab's 0/1 scale
+  (``Q_01 = Q_-1/0 + 1 / (1 - gamma)``) the same computation reads
+  ``r = Q(s, a, g) - gamma / (1 - gamma)``, which is what is used;
 * a conservative term: for each state one of 10 uniform actions, drawn from softmax(Q), has its
   value added to the loss.
 
@@ -30,15 +33,22 @@ from rbsl_lab.algos.recovery import sample_negative_actions
 
 
 def goal_chaining_permutation(rng: np.random.Generator, batch_size: int) -> np.ndarray:
-    """Indices that keep the first half of a batch and shuffle the goals of the second half.
+    """Indices that keep the first half of a batch and give the second half other rows' goals.
+
+    The second half's goals are permuted without fixed points (a random cycle), so exactly the
+    rows ``B - B // 2 ..`` are chained (GoFAR's code shuffles, which leaves about one row with
+    its own goal but a chained reward).
 
     Returns:
-        ``(B,)`` indices: ``goal[perm]`` relabels exactly the rows ``B // 2 ..`` with goals drawn
-        from the same rows, as Actionable Models' goal chaining.
+        ``(B,)`` indices: ``goal[perm]`` is the chained goal set.
     """
     half = batch_size // 2
+    n = batch_size - half
     perm = np.arange(batch_size)
-    perm[half:] = half + rng.permutation(batch_size - half)
+    order = rng.permutation(n)
+    cycle = np.empty(n, dtype=np.int64)
+    cycle[order] = np.roll(order, -1)  # order[i] -> order[i + 1]: one cycle through all rows
+    perm[half:] = half + cycle
     return perm
 
 
@@ -50,7 +60,8 @@ class PIDLagrangian:
         I <- relu(I + e);   lambda = relu(KP * relu(e) + KI * I + KD * relu(e - e_prev))
 
     The integral starts at ``lambda_0 / KI``, so the multiplier starts at ``lambda_0`` (10) and
-    falls while the constraint holds.
+    falls while the constraint holds. This is REFERENCE's form; Stooke et al.'s code keeps the
+    P term unclipped inside the outer max and takes the derivative of the cost, not the error.
 
     Args:
         kp: Proportional gain (release constant 10).
@@ -93,7 +104,6 @@ class AMLag(nn.Module):
         obs_norm: Observation normaliser.
         goal_norm: Goal normaliser.
         generator: Torch generator (conservative-term actions).
-        rng: Numpy generator (goal chaining).
         act_dim: Action size.
     """
 
@@ -138,7 +148,8 @@ class AMLag(nn.Module):
             idx = torch.from_numpy(chain)
             g = g[idx]
             with torch.no_grad():
-                chained = self.critic(b.o[half:], g[half:], b.u[half:])
+                # the authors' r = Q(s, a, g') on the -1/0 scale, carried over to 0/1 rewards
+                chained = self.critic(b.o[half:], g[half:], b.u[half:]) - cfg.gamma / (1.0 - cfg.gamma)
             r = torch.cat([r[:half], chained])
         with torch.no_grad():
             a2 = self.actor_target(b.o2, g)

@@ -37,9 +37,12 @@ def gofar_weights(r: Tensor, v_next: Tensor, v: Tensor, gamma: float) -> Tensor:
 
 
 def discriminator_reward(logits: Tensor) -> Tensor:
-    """``log D - log(1 - D)`` for ``D = sigmoid(logits)``: the logit itself, ``(B,)``."""
-    s = torch.sigmoid(logits)
-    return (torch.log(s) - torch.log1p(-s)).detach()
+    """GoFAR's reward ``log D - log(1 - D)`` for ``D = sigmoid(logits)``, ``(B,)``, detached.
+
+    That is the logit itself; computing it through the sigmoid (as GoFAR's code does) turns
+    logits beyond about +-16 into infinities in float32, so it is returned directly.
+    """
+    return logits.detach()
 
 
 class Discriminator(nn.Module):
