@@ -315,6 +315,34 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.results import aggregate, collect, format_table
+    from rbsl_lab.sweep import plan, run_sweep
+
+    def split(text: str) -> list[str]:
+        return [x.strip() for x in text.split(",") if x.strip()]
+
+    try:
+        seeds = [int(s) for s in split(args.seeds)]
+    except ValueError:
+        from rbsl_lab.errors import InvalidOptionError
+
+        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
+    out = Path(args.out)
+    items = plan(
+        split(args.algos), split(args.tasks), split(args.mixes), seeds, args.preset, args.variant, out,
+        _parse_overrides(args.set),
+    )  # fmt: skip
+    done = sum((it.run_dir / "summary.json").exists() for it in items)
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
+        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+    print(format_table(aggregate(collect(out))))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full ``rbsl-lab`` parser (exposed for tests and documentation)."""
     parser = _Parser(prog="rbsl-lab", description="Safe offline goal-conditioned RL (RbSL) made visible.")
@@ -377,6 +405,19 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-recovery", action="store_true", help="RbSL: act with pi_g only (ablation)")
     ev.add_argument("--json", action="store_true", help="print JSON")
     ev.set_defaults(func=_cmd_eval)
+
+    sw = sub.add_parser("sweep", help="a grid of runs on a process pool (finished runs skipped, others resumed)")
+    sw.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl", help="comma-separated algorithms")
+    sw.add_argument("--tasks", default="push", help="comma-separated tasks")
+    sw.add_argument("--mixes", default="0.5-0.5", help="comma-separated mixtures")
+    sw.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
+    sw.add_argument("--preset", default="tiny", help="smoke, tiny or paper")
+    sw.add_argument("--variant", default="paper", help="paper or release")
+    sw.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
+    sw.add_argument("--workers", type=_positive_int, default=2, help="parallel runs (default 2)")
+    sw.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
+    sw.add_argument("--out", required=True, help="folder for the run directories")
+    sw.set_defaults(func=_cmd_sweep)
 
     tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
     tb.add_argument("root", help="folder holding run directories")

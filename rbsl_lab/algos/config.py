@@ -89,8 +89,8 @@ class TrainConfig:
     seed: int = 0
     preset: str = "tiny"
     variant: str = "paper"
-    hidden: int = 64
-    layers: int = 2
+    hidden: int = 128
+    layers: int = 3
     batch_size: int = 256
     cycles: int = 150
     goal_updates: int = 20
@@ -165,7 +165,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
         disc_updates=4, disc_hidden=32,
     ),
     "tiny": dict(
-        hidden=64, layers=2, batch_size=256, cycles=150, goal_updates=20, recovery_updates=30,
+        hidden=128, layers=3, batch_size=256, cycles=150, goal_updates=20, recovery_updates=30,
         eval_every=50, eval_episodes=20, final_episodes=100, log_every=10,
     ),
     "paper": dict(
