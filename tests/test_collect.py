@@ -101,3 +101,13 @@ def test_cli_make_bad_flags(args: list[str], message: str, tmp_path: Path) -> No
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_make_policy_names() -> None:
+    from rbsl_lab.data.experts import RandomPolicy, ScriptedExpert, make_policy
+    from rbsl_lab.errors import InvalidOptionError
+
+    assert isinstance(make_policy("expert", "push"), ScriptedExpert)
+    assert isinstance(make_policy("random", "push"), RandomPolicy)
+    with pytest.raises(InvalidOptionError, match="expert, random"):
+        make_policy("greedy", "push")
