@@ -20,15 +20,13 @@ switches goal chaining off (variant ``release``).
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import torch
 from torch import Tensor, nn
 
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
-from rbsl_lab.algos.nets import Actor, Critic, Normalizer, polyak
+from rbsl_lab.algos.nets import Actor, Critic, Normalizer, frozen, polyak, target_copy
 from rbsl_lab.algos.recovery import sample_negative_actions
 
 
@@ -120,9 +118,9 @@ class AMLag(nn.Module):
         self.actor = Actor(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.critic = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.q_c = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
-        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.q_c_target = copy.deepcopy(self.q_c).requires_grad_(False)
+        self.actor_target = target_copy(self.actor)
+        self.critic_target = target_copy(self.critic)
+        self.q_c_target = target_copy(self.q_c)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_goal, fused=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr_goal, fused=True)
         self.q_c_opt = torch.optim.Adam(self.q_c.parameters(), lr=cfg.lr_goal, fused=True)
@@ -170,11 +168,8 @@ class AMLag(nn.Module):
         self.q_c_opt.step()
 
         pi = self.actor(b.o, g)
-        self.critic.requires_grad_(False)
-        self.q_c.requires_grad_(False)
-        q_pi, q_c_pi = self.critic(b.o, g, pi), self.q_c(b.o, g, pi)
-        self.critic.requires_grad_(True)
-        self.q_c.requires_grad_(True)
+        with frozen(self.critic, self.q_c):
+            q_pi, q_c_pi = self.critic(b.o, g, pi), self.q_c(b.o, g, pi)
         lam = self.multiplier
         actor_loss = -q_pi.mean() + lam * q_c_pi.mean()
         self.actor_opt.zero_grad(set_to_none=True)

@@ -14,14 +14,12 @@ The deterministic policy's squared error is the log-likelihood of a fixed-varian
 
 from __future__ import annotations
 
-import copy
-
 import torch
 from torch import Tensor, nn
 
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
-from rbsl_lab.algos.nets import Actor, Critic, Normalizer, polyak
+from rbsl_lab.algos.nets import Actor, Critic, Normalizer, frozen, polyak, target_copy
 from rbsl_lab.algos.weights import AdvantageQueue, advantage, td3bc_term, wgcsl_weights
 
 
@@ -44,8 +42,8 @@ class GoalPolicy(nn.Module):
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_goal, fused=True)
         if self.uses_critic:
             self.critic = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
-            self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-            self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+            self.actor_target = target_copy(self.actor)
+            self.critic_target = target_copy(self.critic)
             self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr_goal, fused=True)
             self.queue = AdvantageQueue(cfg.queue_size, cfg.baw_delta, cfg.baw_max)
 
@@ -76,9 +74,8 @@ class GoalPolicy(nn.Module):
         self.critic_opt.step()
 
         pi = self.actor(b.o, b.g)
-        self.critic.requires_grad_(False)
-        q_pi = self.critic(b.o, b.g, pi)
-        self.critic.requires_grad_(True)
+        with frozen(self.critic):
+            q_pi = self.critic(b.o, b.g, pi)
         adv = advantage(b.r, v_next, q_pi.detach(), cfg.gamma)
         threshold = self.queue.update(adv)
         w = wgcsl_weights(adv, b.offset, cfg.gamma, threshold, cfg.adv_clip, cfg.eps, cfg.use_eps)

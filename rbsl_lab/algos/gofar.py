@@ -13,15 +13,13 @@ GoFAR uses no hindsight relabelling.
 
 from __future__ import annotations
 
-import copy
-
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
-from rbsl_lab.algos.nets import Actor, Normalizer, mlp, polyak
+from rbsl_lab.algos.nets import Actor, Normalizer, mlp, polyak, target_copy
 
 
 def gofar_value_loss(v0: Tensor, v: Tensor, v_next: Tensor, r: Tensor, gamma: float) -> Tensor:
@@ -117,7 +115,7 @@ class GoFAR(nn.Module):
         self.actor = Actor(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         in_dim = int(obs_norm.mean.shape[0]) + 3
         self.value = mlp(in_dim, 1, cfg.hidden, cfg.layers)
-        self.value_target = copy.deepcopy(self.value).requires_grad_(False)
+        self.value_target = target_copy(self.value)
         self.disc = Discriminator(goal_norm, cfg.disc_hidden)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_goal, fused=True)
         self.value_opt = torch.optim.Adam(self.value.parameters(), lr=cfg.lr_goal, fused=True)

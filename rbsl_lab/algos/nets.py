@@ -9,6 +9,11 @@ updates running statistics from the same buffer; they converge to these values).
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
 import torch
 from torch import Tensor, nn
 
@@ -103,6 +108,26 @@ class Critic(nn.Module):
         """Values ``(B,)``."""
         out: Tensor = self.net(torch.cat([self.obs_norm(o), self.goal_norm(g), a], dim=-1)).squeeze(-1)
         return out
+
+
+M = TypeVar("M", bound=nn.Module)
+
+
+def target_copy(net: M) -> M:
+    """A frozen copy of ``net`` to serve as its target network."""
+    return copy.deepcopy(net).requires_grad_(False)
+
+
+@contextmanager
+def frozen(*modules: nn.Module) -> Iterator[None]:
+    """Critics seen by an actor's loss: gradients flow through them to the actor, not into them."""
+    for m in modules:
+        m.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for m in modules:
+            m.requires_grad_(True)
 
 
 @torch.no_grad()

@@ -10,15 +10,13 @@ One update on a relabelled D_rec batch:
 
 from __future__ import annotations
 
-import copy
-
 import torch
 from torch import Tensor, nn
 
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
 from rbsl_lab.algos.cost_critic import constraint_limit, cost_q_target
-from rbsl_lab.algos.nets import Actor, Critic, Normalizer, polyak
+from rbsl_lab.algos.nets import Actor, Critic, Normalizer, frozen, polyak, target_copy
 from rbsl_lab.algos.recovery import negative_action_penalty, recovery_policy_loss, sample_negative_actions
 from rbsl_lab.envs.tasks import HORIZON
 
@@ -48,9 +46,9 @@ class RecoveryPolicy(nn.Module):
         self.actor = Actor(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.q_r = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.q_c = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
-        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.q_r_target = copy.deepcopy(self.q_r).requires_grad_(False)
-        self.q_c_target = copy.deepcopy(self.q_c).requires_grad_(False)
+        self.actor_target = target_copy(self.actor)
+        self.q_r_target = target_copy(self.q_r)
+        self.q_c_target = target_copy(self.q_c)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr_recovery, fused=True)
         self.q_r_opt = torch.optim.Adam(self.q_r.parameters(), lr=cfg.lr_recovery, fused=True)
         self.q_c_opt = torch.optim.Adam(self.q_c.parameters(), lr=cfg.lr_recovery, fused=True)
@@ -77,11 +75,8 @@ class RecoveryPolicy(nn.Module):
         self.q_c_opt.step()
 
         pi = self.actor(b.o, b.g)
-        self.q_r.requires_grad_(False)
-        self.q_c.requires_grad_(False)
-        q_r_pi, q_c_pi = self.q_r(b.o, b.g, pi), self.q_c(b.o, b.g, pi)
-        self.q_r.requires_grad_(True)
-        self.q_c.requires_grad_(True)
+        with frozen(self.q_r, self.q_c):
+            q_r_pi, q_c_pi = self.q_r(b.o, b.g, pi), self.q_c(b.o, b.g, pi)
         pi_loss = recovery_policy_loss(q_r_pi, q_c_pi, cfg.lam, self.limit)
         self.actor_opt.zero_grad(set_to_none=True)
         pi_loss.backward()
