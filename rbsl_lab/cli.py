@@ -425,8 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
     tb.set_defaults(func=_cmd_table)
 
     demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
-    demo.add_argument("--task", default="push", help="task for the training part (default push)")
-    demo.add_argument("--mix", default="0.5-0.5", help="mixture (default 0.5-0.5)")
+    demo.add_argument("--task", default="reach", help="task for the training part (default reach)")
+    demo.add_argument("--mix", default="0.1-0.9", help="mixture (default 0.1-0.9, a cell of the paper's Table I)")
     demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     demo.add_argument("--tour-episodes", type=_positive_int, default=10, help="tour episodes per task and policy")
     demo.add_argument("--out", default="runs/demo", help="where the two runs go (default runs/demo)")

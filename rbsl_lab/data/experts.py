@@ -24,6 +24,7 @@ Example::
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from itertools import pairwise
 from typing import Any, Protocol, runtime_checkable
@@ -516,7 +517,7 @@ class _WaypointFollower:
 
 
 # --------------------------------------------------------------------------- per-task logic
-class _Controller:
+class _Controller(ABC):
     """One episode's phase logic; returns the noise-free action ``(4,)``."""
 
     def __init__(self, task: TaskSpec, clearance: float, obs: dict[str, Any]) -> None:
@@ -526,8 +527,9 @@ class _Controller:
         self.obstacle_half = np.asarray(task.obstacle_half, dtype=np.float64)
         self.goal = np.asarray(obs["desired_goal"], dtype=np.float64)
 
+    @abstractmethod
     def act(self, obs: dict[str, Any]) -> Vec:
-        raise NotImplementedError
+        """The noise-free action for this step."""
 
 
 class _ReachController(_Controller):
