@@ -12,8 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from rbsl_lab.errors import RbslError
 
 #: The table top height shared by all four Fetch scenes (table body z 0.2 + half-height 0.2).
@@ -294,8 +292,3 @@ def get_task(name: str) -> TaskSpec:
             return spec
     valid = ", ".join(TASKS)
     raise UnknownTaskError(f"unknown task {name!r}; valid tasks: {valid}")
-
-
-def start_xy_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Planar distance between two points ``(>=2,)`` (only x and y are used)."""
-    return float(np.hypot(a[0] - b[0], a[1] - b[1]))
