@@ -234,7 +234,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     from rbsl_lab.evaluate import evaluate, format_metrics
     from rbsl_lab.runs import RunDirError
-    from rbsl_lab.train import load_agent
+    from rbsl_lab.train import load_agent, save_episodes
 
     run_dir = Path(args.run_dir)
     if args.limit is not None and args.limit < 0:
@@ -250,8 +250,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         results[label] = {"checkpoint": which, "cycle": cycle, **ev.metrics}
         name = f"eval_{label}_{args.episodes}" + (f"_limit{args.limit:g}" if args.limit is not None else "")
         name += "_norecovery" if args.no_recovery else ""
-        from rbsl_lab.train import save_episodes
-
         save_episodes(run_dir / "evals" / f"{name}.npz", ev)
     if args.json:
         print(json.dumps(results, indent=2))

@@ -37,3 +37,14 @@ def shared_env() -> Iterator[EnvFactory]:
     yield factory
     for env in cache.values():
         env.close()
+
+
+@pytest.fixture()
+def one_torch_thread() -> Iterator[None]:
+    """Run a test with one torch thread (the networks are tiny; one thread is much faster)."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)

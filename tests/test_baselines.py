@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -43,12 +42,7 @@ G0 = OBS_DIM  # index of norm(g)[0]
 A0, A1 = OBS_DIM + 3, OBS_DIM + 4  # indices of a[0], a[1]
 
 
-@pytest.fixture(autouse=True)
-def _one_thread() -> Iterator[None]:
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _norms() -> tuple[Normalizer, Normalizer]:

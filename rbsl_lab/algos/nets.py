@@ -4,7 +4,7 @@ All networks are MLPs with ReLU hidden layers and Xavier-uniform initialisation,
 ``[norm(o), norm(g)]`` (plus the action for critics), as in the release: observations are clipped
 to +-200, then standardised with a mean and standard deviation and clipped to +-5. Offline, the
 data never change, so the statistics are computed once from the whole dataset (the release
-updates running statistics from the same buffer; they converge to these values).
+keeps running statistics of the batches it samples from the same buffer instead).
 """
 
 from __future__ import annotations
