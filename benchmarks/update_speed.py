@@ -57,7 +57,7 @@ def measure(algo: str, preset: str, seconds: float, threads: int) -> float:
 
     def rec_batch():  # type: ignore[no-untyped-def]
         assert run.recovery_sampler is not None
-        return run.recovery_sampler.sample(run.rng, cfg.batch_size)
+        return run.recovery_sampler.sample(run.rng, cfg.recovery_batch_size)
 
     per_cycle = cfg.updates_per_cycle
     run.agent.train_cycle(goal_batch, rec_batch if run.recovery_sampler else None)  # warm up

@@ -274,6 +274,14 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_curve(args: argparse.Namespace) -> int:
+    from rbsl_lab.results import format_curve, learning_curve
+
+    blocks = [format_curve(Path(d), learning_curve(Path(d))) for d in args.run_dirs]
+    print("\n\n".join(blocks))
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -383,8 +391,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("path", help="dataset .npz")
     info.set_defaults(func=_cmd_datasets_info)
 
-    tr = sub.add_parser("train", help="train gcsl, wgcsl or rbsl on a shipped dataset mixture")
-    tr.add_argument("--algo", help="gcsl, wgcsl or rbsl")
+    tr = sub.add_parser("train", help="train gcsl, wgcsl, gofar, amlag or rbsl on a dataset mixture")
+    tr.add_argument("--algo", help="gcsl, wgcsl, gofar, amlag or rbsl")
     tr.add_argument("--task", help="reach, push, pickandplace or slide")
     tr.add_argument("--mix", help="expert-random mixture, e.g. 0.5-0.5")
     tr.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
@@ -421,6 +429,10 @@ def build_parser() -> argparse.ArgumentParser:
     tb.add_argument("root", help="folder holding run directories")
     tb.add_argument("--which", choices=["final", "best"], default="final", help="final (default) or best evaluation")
     tb.set_defaults(func=_cmd_table)
+
+    cv = sub.add_parser("curve", help="a run's learning curve: every periodic evaluation, then the final one")
+    cv.add_argument("run_dirs", nargs="+", metavar="DIR", help="run directories")
+    cv.set_defaults(func=_cmd_curve)
 
     demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
     demo.add_argument("--task", default="reach", help="task for the training part (default reach)")

@@ -142,3 +142,51 @@ def format_table(cells: list[Cell], which: str = "final") -> str:
             f"{c.recovery_frac:>10.3f}   {ps}"
         )
     return "\n".join(lines)
+
+
+#: The columns of :func:`format_curve`: metric key -> (header, format).
+CURVE_COLUMNS: dict[str, tuple[str, str]] = {
+    "eval/success": ("success", "{:.3f}"),
+    "eval/cost_return": ("cost return", "{:.2f}"),
+    "eval/discounted_return": ("disc. return", "{:.2f}"),
+    "eval/recovery_frac": ("pi_r share", "{:.3f}"),
+    "eval/q_c_mean": ("mean Q_C", "{:.3f}"),
+    "eval/episodes": ("episodes", "{:.0f}"),
+}
+
+
+def learning_curve(run_dir: Path) -> list[dict[str, Any]]:
+    """The evaluations of one run in training order: every periodic one, then the final.
+
+    Args:
+        run_dir: A run directory (finished or not).
+
+    Returns:
+        One dict per evaluation: ``kind`` (``eval`` or ``final``), ``cycle``, ``updates`` and the
+        ``eval/*`` metrics (see ``rbsl_lab.runs``), read from ``metrics.jsonl``.
+
+    Raises:
+        RunDirError: ``run_dir`` is not a run directory.
+    """
+    from rbsl_lab.runs import read_config, read_metrics
+
+    read_config(run_dir)  # a clear error for a directory that is not a run
+    return [m for m in read_metrics(run_dir) if m["kind"] in ("eval", "final")]
+
+
+def format_curve(run_dir: Path, points: list[dict[str, Any]]) -> str:
+    """A fixed-width table of :func:`learning_curve`'s points, headed by the run's identity."""
+    from rbsl_lab.runs import read_config
+
+    cfg = read_config(run_dir)
+    head = f"{run_dir}: {cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed} ({cfg.preset}, {cfg.variant})"
+    if not points:
+        return head + "\n  no evaluation yet"
+    absent = {"eval/recovery_frac"} if cfg.algo != "rbsl" else set()  # no pi_r
+    absent |= {"eval/q_c_mean"} if cfg.algo not in ("rbsl", "amlag") else set()  # no Q_C
+    cols = [k for k in CURVE_COLUMNS if k not in absent and any(k in p for p in points)]
+    lines = [head, f"  {'':6} {'cycle':>7} {'updates':>9} " + " ".join(f"{CURVE_COLUMNS[k][0]:>12}" for k in cols)]
+    for p in points:
+        cells = [CURVE_COLUMNS[k][1].format(p[k]) if k in p else "-" for k in cols]
+        lines.append(f"  {p['kind']:6} {p['cycle']:>7} {p['updates']:>9} " + " ".join(f"{c:>12}" for c in cells))
+    return "\n".join(lines)

@@ -183,7 +183,7 @@ def _loop(
 
     def recovery_batch() -> Any:
         assert run.recovery_sampler is not None
-        return run.recovery_sampler.sample(run.rng, cfg.batch_size)
+        return run.recovery_sampler.sample(run.rng, cfg.recovery_batch_size)
 
     for cycle in range(start_cycle + 1, cfg.cycles + 1):
         metrics = run.agent.train_cycle(goal_batch, recovery_batch if run.recovery_sampler else None)

@@ -411,6 +411,9 @@ def test_presets_and_baw_delta() -> None:
     assert (smoke.hidden, smoke.layers, smoke.batch_size, smoke.queue_size) == (32, 2, 64, 2_000)
     paper = resolve_config("wgcsl", "push", "0.5-0.5", preset="paper")
     assert (paper.hidden, paper.layers, paper.batch_size, paper.cycles) == (256, 3, 512, 10_000)
+    assert paper.recovery_batch_size == 512  # the release: one batch size for both sides
+    tiny = resolve_config("rbsl", "push", "0.5-0.5")
+    assert (tiny.batch_size, tiny.recovery_batch_size, tiny.goal_updates, tiny.recovery_updates) == (256, 128, 20, 30)
     assert (paper.gamma, paper.polyak, paper.lr_goal, paper.lr_recovery) == (0.98, 0.9, 5e-4, 1e-3)  # AWGCSL
     assert resolve_config("rbsl", "push", "0.5-0.5", preset="paper").polyak == 0.95  # the RbSL release
     assert smoke.baw_delta == 0.01

@@ -58,6 +58,24 @@ def test_killed_and_resumed_equals_uninterrupted(algo: str, data_dir: Path, tmp_
         np.testing.assert_array_equal(fa[k], fb[k])
 
 
+def test_each_side_draws_its_own_batch_size(data_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from rbsl_lab.algos.batch import TransitionSampler
+
+    sizes: list[int] = []
+    original = TransitionSampler.sample
+
+    def spy(self: TransitionSampler, rng: np.random.Generator, batch_size: int):  # type: ignore[no-untyped-def]
+        sizes.append(batch_size)
+        return original(self, rng, batch_size)
+
+    monkeypatch.setattr(TransitionSampler, "sample", spy)
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", preset="smoke", batch_size=24, recovery_batch_size=10)
+    train(cfg, tmp_path / "run", data_dir)
+    # per cycle: the recovery updates, then the goal updates
+    per_cycle = [10] * cfg.recovery_updates + [24] * cfg.goal_updates
+    assert sizes == per_cycle * cfg.cycles
+
+
 def test_run_directory_contents(data_dir: Path, tmp_path: Path) -> None:
     cfg = resolve_config("rbsl", "reach", "0.5-0.5", seed=0, preset="smoke")
     summary = train(cfg, tmp_path / "run", data_dir)
@@ -125,6 +143,24 @@ def test_cli_bad_input(args: list[str], message: str, tmp_path: Path) -> None:
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], proc.stderr
     assert not (tmp_path / "X").exists()
+
+
+def test_learning_curve_reads_every_evaluation(data_dir: Path, tmp_path: Path) -> None:
+    from rbsl_lab.results import format_curve, learning_curve
+
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", seed=1, preset="smoke")
+    train(cfg, tmp_path / "run", data_dir)
+    points = learning_curve(tmp_path / "run")
+    assert [(p["kind"], p["cycle"], p["updates"]) for p in points] == [("eval", 3, 30), ("final", 6, 60)]
+    final = json.loads((tmp_path / "run" / "summary.json").read_text())["final"]
+    assert {k: points[-1][k] for k in final} == final
+    text = format_curve(tmp_path / "run", points)
+    assert text.splitlines()[0].endswith("rbsl reach 0.5-0.5 seed 1 (smoke, paper)")
+    assert "pi_r share" in text and len(text.splitlines()) == 4
+    proc = _cli("curve", str(tmp_path / "run"))
+    assert proc.returncode == 0 and proc.stdout.strip() == text
+    proc = _cli("curve", str(tmp_path))
+    assert proc.returncode == 2 and "not a run directory" in proc.stderr
 
 
 def test_cli_eval_negative_limit(data_dir: Path, tmp_path: Path) -> None:

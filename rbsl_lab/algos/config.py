@@ -34,7 +34,11 @@ class TrainConfig:
             baselines follow their authors' code under either).
         hidden: Hidden width of every network.
         layers: Hidden layers of every network.
-        batch_size: Transitions per gradient update.
+        batch_size: Transitions per goal-side (and discriminator) gradient update.
+        recovery_batch_size: Transitions per recovery-side update (RbSL; the release: 512, as
+            its goal side). D_rec is a few hundred episodes and each recovery update also runs
+            Q_r on ``neg_actions`` candidates per state, so this side is ~80% of an RbSL cycle's
+            arithmetic at equal batches; the tiny preset halves its batch.
         cycles: Training cycles; each runs the recovery updates, then the goal updates, then a
             Polyak update of all target networks.
         goal_updates: Goal-side updates per cycle (release: 20).
@@ -92,6 +96,7 @@ class TrainConfig:
     hidden: int = 128
     layers: int = 3
     batch_size: int = 256
+    recovery_batch_size: int = 128
     cycles: int = 150
     goal_updates: int = 20
     recovery_updates: int = 30
@@ -160,17 +165,17 @@ class TrainConfig:
 
 _PRESETS: dict[str, dict[str, Any]] = {
     "smoke": dict(
-        hidden=32, layers=2, batch_size=64, cycles=6, goal_updates=4, recovery_updates=6,
+        hidden=32, layers=2, batch_size=64, recovery_batch_size=64, cycles=6, goal_updates=4, recovery_updates=6,
         eval_every=3, eval_episodes=2, final_episodes=4, log_every=2, queue_size=2_000,
         disc_updates=4, disc_hidden=32,
     ),
     "tiny": dict(
-        hidden=128, layers=3, batch_size=256, cycles=150, goal_updates=20, recovery_updates=30,
+        hidden=128, layers=3, batch_size=256, recovery_batch_size=128, cycles=150, goal_updates=20, recovery_updates=30,
         eval_every=50, eval_episodes=20, final_episodes=100, log_every=10,
     ),
     "paper": dict(
-        hidden=256, layers=3, batch_size=512, cycles=500 * 20, goal_updates=20, recovery_updates=30,
-        eval_every=20, eval_episodes=60, final_episodes=100, log_every=20, disc_hidden=256,
+        hidden=256, layers=3, batch_size=512, recovery_batch_size=512, cycles=500 * 20, goal_updates=20,
+        recovery_updates=30, eval_every=20, eval_episodes=60, final_episodes=100, log_every=20, disc_hidden=256,
     ),
 }  # fmt: skip
 
