@@ -24,7 +24,7 @@ import torch
 from numpy.typing import NDArray
 
 from rbsl_lab.algos.agent import Agent
-from rbsl_lab.envs.tasks import HORIZON, get_task
+from rbsl_lab.envs.tasks import HORIZON, SUCCESS_DISTANCE, get_task
 
 #: Base of the evaluation seeds, shared by every run.
 EVAL_SEED = 20_231_101
@@ -104,11 +104,30 @@ def evaluate(
         "eval/discounted_return": float((ep["reward"] * discount).sum(1).mean()),
         "eval/cost_return": float(cost_return.mean()),
         "eval/violation_share": float((cost_return > 0).mean()),
+        "eval/goal_progress": float(goal_progress(ep["ag"], ep["goal"]).mean()),
         "eval/recovery_frac": float(ep["recovery"].mean()),
         "eval/q_c_mean": float(ep["q_c"].mean()),
         "eval/episodes": float(episodes),
     }
     return Evaluation(metrics=metrics, episodes=ep)
+
+
+def goal_progress(ag: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float64]:
+    """The share of the start-to-goal distance an episode covered, ``(N,)`` in [-1, 1].
+
+    ``(d_0 - d_T) / max(d_0, 0.05)`` with ``d_t = ||phi(s_t) - g||``: 1 ends on the goal, 0 ends as
+    far as it started, negative moved away (clipped at -1). Success says only whether an episode
+    ended within 0.05 of its goal; this says how far a policy that fails got, which is what a
+    small training budget changes first.
+
+    Args:
+        ag: Achieved goals along the episodes ``(N, T + 1, 3)``.
+        goal: Desired goals ``(N, 3)``.
+    """
+    d0 = np.linalg.norm(ag[:, 0] - goal, axis=-1)
+    d_end = np.linalg.norm(ag[:, -1] - goal, axis=-1)
+    out: NDArray[np.float64] = np.clip((d0 - d_end) / np.maximum(d0, SUCCESS_DISTANCE), -1.0, 1.0)
+    return out
 
 
 def _rollout_group(agent: Agent, envs: list[Any], idx: list[int], use_recovery: bool) -> dict[str, NDArray[Any]]:

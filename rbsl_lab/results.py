@@ -147,6 +147,7 @@ def format_table(cells: list[Cell], which: str = "final") -> str:
 #: The columns of :func:`format_curve`: metric key -> (header, format).
 CURVE_COLUMNS: dict[str, tuple[str, str]] = {
     "eval/success": ("success", "{:.3f}"),
+    "eval/goal_progress": ("progress", "{:.3f}"),
     "eval/cost_return": ("cost return", "{:.2f}"),
     "eval/discounted_return": ("disc. return", "{:.2f}"),
     "eval/recovery_frac": ("pi_r share", "{:.3f}"),

@@ -46,6 +46,7 @@ the gradient updates so far):
 ``eval/discounted_return`` mean sum_t gamma^t r_t
 ``eval/cost_return``     mean violating steps per episode (Table I's cost return)
 ``eval/violation_share`` share of episodes with a violation
+``eval/goal_progress``   mean share of the start-to-goal distance covered (1 = on the goal)
 ``eval/recovery_frac``   share of steps where pi_r acted (RbSL; ``switch/recovery_frac``)
 ``eval/q_c_mean``        mean Q_C(s, pi_g(s, g), g) along the episodes
 ``eval/episodes``        episodes evaluated
@@ -93,6 +94,7 @@ METRIC_KEYS: tuple[str, ...] = (
     "eval/discounted_return",
     "eval/cost_return",
     "eval/violation_share",
+    "eval/goal_progress",
     "eval/recovery_frac",
     "eval/q_c_mean",
     "eval/episodes",

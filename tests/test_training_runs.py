@@ -13,7 +13,8 @@ import pytest
 from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.data import save
 from rbsl_lab.data.collect import CollectConfig, collect
-from rbsl_lab.runs import RunDirError, read_metrics
+from rbsl_lab.evaluate import goal_progress
+from rbsl_lab.runs import METRIC_KEYS, RunDirError, read_metrics
 from rbsl_lab.train import load_agent, resume, train
 
 
@@ -35,6 +36,9 @@ def test_same_seed_same_metrics(algo: str, data_dir: Path, tmp_path: Path) -> No
     assert a == (tmp_path / "b" / "metrics.jsonl").read_text()
     kinds = [m["kind"] for m in read_metrics(tmp_path / "a")]
     assert kinds.count("final") == 1 and "eval" in kinds and "train" in kinds
+    # every logged name is in the documented vocabulary
+    logged = {k for m in read_metrics(tmp_path / "a") for k in m} - {"kind", "cycle", "updates"}
+    assert logged <= set(METRIC_KEYS), logged - set(METRIC_KEYS)
     other = resolve_config(algo, "reach", "0.5-0.5", seed=4, preset="smoke")
     train(other, tmp_path / "c", data_dir)
     assert (tmp_path / "c" / "metrics.jsonl").read_text() != a
@@ -90,6 +94,7 @@ def test_run_directory_contents(data_dir: Path, tmp_path: Path) -> None:
     assert summary["final"]["eval/cost_return"] == pytest.approx(float(ep["cost"].sum(1).mean()))
     assert summary["final"]["eval/success"] == pytest.approx(float(ep["success"].mean()))
     assert summary["final"]["eval/recovery_frac"] == pytest.approx(float(ep["recovery"].mean()))
+    assert summary["final"]["eval/goal_progress"] == pytest.approx(float(goal_progress(ep["ag"], ep["goal"]).mean()))
     assert "optimistic" in summary["best_note"]
     with pytest.raises(RunDirError, match="already exists"):
         train(cfg, run, data_dir)
@@ -143,6 +148,16 @@ def test_cli_bad_input(args: list[str], message: str, tmp_path: Path) -> None:
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], proc.stderr
     assert not (tmp_path / "X").exists()
+
+
+def test_goal_progress_exact_values() -> None:
+    goal = np.zeros((4, 3))
+    ag = np.zeros((4, 3, 3))
+    ag[0, 0, 0], ag[0, -1, 0] = 0.4, 0.1  # 0.3 of 0.4 covered
+    ag[1, 0, 1], ag[1, -1, 1] = 0.2, 0.0  # ends on the goal
+    ag[2, 0, 2], ag[2, -1, 2] = 0.1, 0.3  # moved away: -2, clipped to -1
+    ag[3, 0, 0], ag[3, -1, 0] = 0.02, 0.01  # started near the goal: 0.01 / 0.05
+    np.testing.assert_allclose(goal_progress(ag, goal), [0.75, 1.0, -1.0, 0.2])
 
 
 def test_learning_curve_reads_every_evaluation(data_dir: Path, tmp_path: Path) -> None:
