@@ -7,7 +7,8 @@ side with one batched policy call per step.
 Reported (metric names of :mod:`rbsl_lab.runs`): success rate (``is_success`` at the last step),
 discounted return ``sum_t gamma^t r_t`` (0/1 rewards: the release's ``sum gamma^t (r + 1)``),
 cost return (violating steps per episode, undiscounted as in Table I), the share of episodes
-with a violation, the share of steps where the recovery policy acted, and mean Q_C.
+with a violation, the share of the start-to-goal distance covered (:func:`goal_progress`), the
+share of steps where the recovery policy acted, and mean Q_C.
 
 Every episode is kept (``qpos`` per step, goal, obstacle, cost, reward, which policy acted,
 Q_C), so pictures and tables never re-simulate.
@@ -113,19 +114,21 @@ def evaluate(
 
 
 def goal_progress(ag: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float64]:
-    """The share of the start-to-goal distance an episode covered, ``(N,)`` in [-1, 1].
+    """The share of the start-to-goal distance an episode covered, ``(N,)`` float64 in [-1, 1].
 
-    ``(d_0 - d_T) / max(d_0, 0.05)`` with ``d_t = ||phi(s_t) - g||``: 1 ends on the goal, 0 ends as
-    far as it started, negative moved away (clipped at -1). Success says only whether an episode
-    ended within 0.05 of its goal; this says how far a policy that fails got, which is what a
-    small training budget changes first.
+    ``(d_0 - d_T) / max(d_0, 0.05)`` with ``d_t = ||phi(s_t) - g||``: 1 ended on the goal, 0 ended
+    as far away as it started, negative moved away (clipped at -1). Starts nearer than the success
+    distance 0.05 are scaled by 0.05, not by ``d_0``, so an episode that starts on its goal and
+    stays there scores 0. Success says only whether an episode ended within 0.05 of its goal;
+    this says how far a policy that fails got, which is what a small training budget changes
+    first.
 
     Args:
         ag: Achieved goals along the episodes ``(N, T + 1, 3)``.
         goal: Desired goals ``(N, 3)``.
     """
-    d0 = np.linalg.norm(ag[:, 0] - goal, axis=-1)
-    d_end = np.linalg.norm(ag[:, -1] - goal, axis=-1)
+    d0 = np.linalg.norm(ag[:, 0].astype(np.float64) - goal, axis=-1)
+    d_end = np.linalg.norm(ag[:, -1].astype(np.float64) - goal, axis=-1)
     out: NDArray[np.float64] = np.clip((d0 - d_end) / np.maximum(d0, SUCCESS_DISTANCE), -1.0, 1.0)
     return out
 

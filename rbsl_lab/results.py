@@ -176,7 +176,15 @@ def learning_curve(run_dir: Path) -> list[dict[str, Any]]:
 
 
 def format_curve(run_dir: Path, points: list[dict[str, Any]]) -> str:
-    """A fixed-width table of :func:`learning_curve`'s points, headed by the run's identity."""
+    """A fixed-width table of :func:`learning_curve`'s points, headed by the run's identity.
+
+    Columns without meaning for the run's algorithm (pi_r share without RbSL, mean Q_C without a
+    cost critic) are left out; a metric a point lacks (an older run) prints as ``-``.
+
+    Args:
+        run_dir: The run directory (for its config).
+        points: Its evaluations, from :func:`learning_curve`.
+    """
     from rbsl_lab.runs import read_config
 
     cfg = read_config(run_dir)

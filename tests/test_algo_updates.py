@@ -412,6 +412,10 @@ def test_presets_and_baw_delta() -> None:
     paper = resolve_config("wgcsl", "push", "0.5-0.5", preset="paper")
     assert (paper.hidden, paper.layers, paper.batch_size, paper.cycles) == (256, 3, 512, 10_000)
     assert paper.recovery_batch_size == 512  # the release: one batch size for both sides
+    # a config written before the field existed used one batch size for both sides
+    old = resolve_config("rbsl", "push", "0.5-0.5", preset="paper").to_dict()
+    del old["recovery_batch_size"]
+    assert TrainConfig.from_dict(old).recovery_batch_size == 512
     tiny = resolve_config("rbsl", "push", "0.5-0.5")
     assert (tiny.batch_size, tiny.recovery_batch_size, tiny.goal_updates, tiny.recovery_updates) == (256, 128, 20, 30)
     assert (paper.gamma, paper.polyak, paper.lr_goal, paper.lr_recovery) == (0.98, 0.9, 5e-4, 1e-3)  # AWGCSL
@@ -432,6 +436,9 @@ def test_presets_and_baw_delta() -> None:
         (("rbsl", "push", "0.5-0.6"), {}),
         (("rbsl", "push", "half"), {}),
         (("rbsl", "push", "0.5-0.5"), {"seed": -1}),
+        (("rbsl", "push", "0.5-0.5"), {"recovery_batch_size": 0}),
+        (("rbsl", "push", "0.5-0.5"), {"cycles": -3}),
+        (("rbsl", "push", "0.5-0.5"), {"hidden": 2.5}),
     ],
 )
 def test_resolve_config_rejects(args: tuple[str, str, str], kwargs: dict[str, object]) -> None:

@@ -151,13 +151,16 @@ def test_cli_bad_input(args: list[str], message: str, tmp_path: Path) -> None:
 
 
 def test_goal_progress_exact_values() -> None:
-    goal = np.zeros((4, 3))
-    ag = np.zeros((4, 3, 3))
+    goal = np.zeros((5, 3))
+    ag = np.zeros((5, 3, 3), dtype=np.float32)
     ag[0, 0, 0], ag[0, -1, 0] = 0.4, 0.1  # 0.3 of 0.4 covered
     ag[1, 0, 1], ag[1, -1, 1] = 0.2, 0.0  # ends on the goal
     ag[2, 0, 2], ag[2, -1, 2] = 0.1, 0.3  # moved away: -2, clipped to -1
     ag[3, 0, 0], ag[3, -1, 0] = 0.02, 0.01  # started near the goal: 0.01 / 0.05
-    np.testing.assert_allclose(goal_progress(ag, goal), [0.75, 1.0, -1.0, 0.2])
+    # row 4 starts on its goal and stays: 0
+    progress = goal_progress(ag, goal)
+    assert progress.dtype == np.float64
+    np.testing.assert_allclose(progress, [0.75, 1.0, -1.0, 0.2, 0.0], atol=1e-7)
 
 
 def test_learning_curve_reads_every_evaluation(data_dir: Path, tmp_path: Path) -> None:

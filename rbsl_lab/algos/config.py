@@ -37,8 +37,8 @@ class TrainConfig:
         batch_size: Transitions per goal-side (and discriminator) gradient update.
         recovery_batch_size: Transitions per recovery-side update (RbSL; the release: 512, as
             its goal side). D_rec is a few hundred episodes and each recovery update also runs
-            Q_r on ``neg_actions`` candidates per state, so this side is ~80% of an RbSL cycle's
-            arithmetic at equal batches; the tiny preset halves its batch.
+            Q_r on ``neg_actions`` candidates per state, so this side takes ~75% of an RbSL cycle
+            at equal batches; the tiny preset halves its batch.
         cycles: Training cycles; each runs the recovery updates, then the goal updates, then a
             Polyak update of all target networks.
         goal_updates: Goal-side updates per cycle (release: 20).
@@ -144,11 +144,17 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
-        """Rebuild from :meth:`to_dict` output; unknown keys are an error."""
+        """Rebuild from :meth:`to_dict` output; unknown keys are an error.
+
+        A config written before ``recovery_batch_size`` existed used ``batch_size`` on both
+        sides, and gets that back (a resumed run must go on as it started).
+        """
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
             raise InvalidOptionError(f"unknown config key(s): {', '.join(unknown)}")
+        if "recovery_batch_size" not in d and "batch_size" in d:
+            d = {**d, "recovery_batch_size": d["batch_size"]}
         return cls(**d)
 
     @property
@@ -256,4 +262,16 @@ def resolve_config(
     unknown = sorted(set(overrides) - names)
     if unknown:
         raise InvalidOptionError(f"unknown config field(s): {', '.join(unknown)}")
-    return replace(cfg, **overrides)
+    cfg = replace(cfg, **overrides)
+    for name in _POSITIVE:
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise InvalidOptionError(f"{name} must be a positive integer, got {value!r}")
+    return cfg
+
+
+#: Integer fields that must be >= 1.
+_POSITIVE: tuple[str, ...] = (
+    "hidden", "layers", "batch_size", "recovery_batch_size", "cycles", "goal_updates", "eval_every",
+    "eval_episodes", "final_episodes", "log_every", "queue_size", "neg_actions", "disc_hidden", "threads",
+)  # fmt: skip
