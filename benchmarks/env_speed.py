@@ -20,7 +20,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import mujoco
@@ -28,6 +28,7 @@ import numpy as np
 
 import rbsl_lab
 from rbsl_lab.envs import TASKS
+from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
 from rbsl_lab.envs.robotics import register_plain_fetch
 
 register_plain_fetch()
@@ -57,12 +58,19 @@ def per_call(fn: Callable[[], Any], n: int, repeats: int = 5) -> float:
 
 def profile(name: str, n: int) -> dict[str, float]:
     """Per-part timings (microseconds) and contact counts of one task."""
+    # gymnasium_robotics is already imported (without its notice) by register_plain_fetch above
+    from gymnasium_robotics.envs.fetch.fetch_env import MujocoFetchEnv
+
     spec = TASKS[name]
     obst = rbsl_lab.envs.make(name).unwrapped
+    assert isinstance(obst, FetchObstacleEnv)
     plain = gym.make(spec.plain_id).unwrapped
+    assert isinstance(plain, MujocoFetchEnv)
     rng = np.random.default_rng(0)
     out: dict[str, float] = {}
-    for label, env in (("obstacle", obst), ("plain", plain)):
+    # both driven through the stock MujocoFetchEnv interface (untyped: Any to mypy)
+    envs: tuple[tuple[str, MujocoFetchEnv], ...] = (("obstacle", obst), ("plain", plain))
+    for label, env in envs:
         env.reset(seed=1)
         ncon = []
         for _ in range(100):
@@ -70,7 +78,9 @@ def profile(name: str, n: int) -> dict[str, float]:
             ncon.append(env.data.ncon)
         out[f"{label}/contacts"] = float(np.mean(ncon))
         m, d = env.model, env.data
-        out[f"{label}/physics_us"] = per_call(lambda m=m, d=d: mujoco.mj_step(m, d, nstep=20), n)
+        # the cast only states the lambda's type: mypy cannot infer lambdas with defaults (python/mypy#15459)
+        substeps = cast(Callable[[], Any], lambda m=m, d=d: mujoco.mj_step(m, d, nstep=20))
+        out[f"{label}/physics_us"] = per_call(substeps, n)
         out[f"{label}/obs_us"] = per_call(env._get_obs, n)
     gid = mujoco.mj_name2id(obst.model, mujoco.mjtObj.mjOBJ_GEOM, "obstacle0")
     contype, conaff = int(obst.model.geom_contype[gid]), int(obst.model.geom_conaffinity[gid])

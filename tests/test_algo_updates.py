@@ -216,6 +216,7 @@ def test_updates_leave_targets_until_polyak() -> None:
     torch.manual_seed(0)
     agent = Agent(_cfg("rbsl"), *_norms(), torch.Generator().manual_seed(0))
     assert agent.recovery is not None
+    assert isinstance(agent.goal, GoalPolicy)
     pairs = [
         (agent.goal.actor_target, agent.goal.actor),
         (agent.goal.critic_target, agent.goal.critic),
@@ -489,6 +490,7 @@ def _fresh_agent(gen: torch.Generator) -> Agent:
 
 def test_checkpoint_round_trip(tmp_path: Path) -> None:
     agent, gen = _trained_agent(0)
+    assert isinstance(agent.goal, GoalPolicy)
     rng = np.random.default_rng(42)
     rng.random(3)  # move the stream along
     path = tmp_path / "checkpoints" / "latest.pt"
@@ -510,6 +512,7 @@ def test_checkpoint_round_trip(tmp_path: Path) -> None:
     assert state["cycle"] == 7
     gen2 = torch.Generator().manual_seed(999)
     fresh = _fresh_agent(gen2)
+    assert isinstance(fresh.goal, GoalPolicy)
     o, g = _obs(8)
     o[:, 1] = 0.9  # the trained Q_C is arbitrary; the recovery mask is compared, whatever it is
     before = fresh.act(o, g)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -10,7 +12,11 @@ from gymnasium.utils.env_checker import check_env
 
 import rbsl_lab
 from rbsl_lab.envs import TASKS, UnknownTaskError, get_task
+from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
 from rbsl_lab.errors import InvalidOptionError, RbslError
+
+if TYPE_CHECKING:
+    from conftest import EnvFactory
 
 OBS_DIM = {"reach": 19, "push": 37, "pickandplace": 37, "slide": 37}
 OBSTACLE_INDEX = {"reach": 10, "push": 25, "pickandplace": 25, "slide": 25}
@@ -38,6 +44,8 @@ def test_registered_ids_and_spaces(name: str) -> None:
     env = gym.make(task.env_id)
     try:
         assert env.spec is not None and env.spec.max_episode_steps == 50
+        assert isinstance(env.observation_space, gym.spaces.Dict)
+        assert isinstance(env.action_space, gym.spaces.Box)
         assert env.observation_space["observation"].shape == (OBS_DIM[name],)
         assert env.observation_space["achieved_goal"].shape == (3,)
         assert env.observation_space["desired_goal"].shape == (3,)
@@ -50,7 +58,7 @@ def test_registered_ids_and_spaces(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_same_seed_same_episode(shared_env, name: str) -> None:
+def test_same_seed_same_episode(shared_env: EnvFactory, name: str) -> None:
     env_a = shared_env(name)
     env_b = rbsl_lab.envs.make(name)  # a fresh instance: no state shared with env_a
     try:
@@ -75,7 +83,7 @@ def test_same_seed_same_episode(shared_env, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_different_seeds_different_scenes(shared_env, name: str) -> None:
+def test_different_seeds_different_scenes(shared_env: EnvFactory, name: str) -> None:
     env = shared_env(name)
     task = TASKS[name]
     obstacles, goals, objects = [], [], []
@@ -91,10 +99,11 @@ def test_different_seeds_different_scenes(shared_env, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_observation_layout(shared_env, name: str) -> None:
+def test_observation_layout(shared_env: EnvFactory, name: str) -> None:
     task = TASKS[name]
     env = shared_env(name)
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     assert task.obs_dim == OBS_DIM[name]
     assert task.obstacle_slice == slice(OBSTACLE_INDEX[name], OBSTACLE_INDEX[name] + 3)
     i = OBSTACLE_INDEX[name]
@@ -127,9 +136,11 @@ def test_observation_layout(shared_env, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_obstacle_geom_and_object_size(shared_env, name: str) -> None:
+def test_obstacle_geom_and_object_size(shared_env: EnvFactory, name: str) -> None:
     task = TASKS[name]
-    model = shared_env(name).unwrapped.model
+    u = shared_env(name).unwrapped
+    assert isinstance(u, FetchObstacleEnv)
+    model = u.model
     geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "obstacle0")
     assert model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_BOX
     np.testing.assert_allclose(model.geom_size[geom], task.obstacle_half, atol=1e-12)
@@ -148,7 +159,7 @@ def test_obstacle_geom_and_object_size(shared_env, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_horizon_truncates_exactly_at_step_50(shared_env, name: str) -> None:
+def test_horizon_truncates_exactly_at_step_50(shared_env: EnvFactory, name: str) -> None:
     env = shared_env(name)
     env.reset(seed=0)
     zero = np.zeros(4, dtype=np.float32)

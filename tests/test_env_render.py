@@ -12,6 +12,7 @@ import pytest
 
 import rbsl_lab
 from rbsl_lab.envs import TASKS
+from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
 
 
 def close_rendering_env(env: gym.Env) -> None:
@@ -36,7 +37,7 @@ def render_env(request: pytest.FixtureRequest) -> Iterator[gym.Env]:
     close_rendering_env(env)
 
 
-def assert_real_frame(frame: np.ndarray) -> None:
+def assert_real_frame(frame: object) -> None:
     assert isinstance(frame, np.ndarray)
     assert frame.shape == (64, 64, 3)
     assert frame.dtype == np.uint8
@@ -56,6 +57,7 @@ def test_rgb_frame_shows_the_obstacle(render_env: gym.Env) -> None:
 
     # move the obstacle (and its cost-box site) out of sight: the frame must change, locally
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     body = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, "obstacle0")
     u.model.body_pos[body, 2] = -1.0
     mujoco.mj_forward(u.model, u.data)

@@ -9,16 +9,25 @@ obstacle and check that it is solid.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
 
 from rbsl_lab.envs import TASKS, CostBox, TaskSpec, compute_cost
+from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
+
+if TYPE_CHECKING:
+    from conftest import EnvFactory
 
 RANDOM_SEEDS = (0, 1, 2)
 STEERED_SEEDS = (0, 3, 4, 7)
+
+Policy = Callable[[dict[str, np.ndarray]], np.ndarray]
 
 
 def p_action(target: np.ndarray, grip: np.ndarray, fingers: float = -1.0, gain: float = 10.0) -> np.ndarray:
@@ -81,9 +90,10 @@ class Episode:
     success: np.ndarray  # (T,)
 
 
-def rollout(env, seed: int, policy, steps: int = 50) -> Episode:
+def rollout(env: gym.Env[Any, Any], seed: int, policy: Policy, steps: int = 50) -> Episode:
     """Run one episode, checking reward and cost against the GoalEnv functions at every step."""
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     task: TaskSpec = u.task
     obs, info = env.reset(seed=seed)
     assert info["cost"] == 0.0  # starts are never inside the paper box
@@ -108,9 +118,10 @@ def rollout(env, seed: int, policy, steps: int = 50) -> Episode:
     )
 
 
-def check_vectorised(env, ep: Episode) -> None:
+def check_vectorised(env: gym.Env[Any, Any], ep: Episode) -> None:
     """The (T,3) stacked forms of compute_cost / compute_reward equal the per-step values."""
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     obstacle = ep.obs[1:, u.task.obstacle_slice]
     cost = u.compute_cost(ep.ag[1:], ep.g[1:], obstacle)
     assert cost.shape == ep.cost.shape and cost.dtype == np.float32
@@ -124,18 +135,20 @@ def check_vectorised(env, ep: Episode) -> None:
     np.testing.assert_array_equal(tested, ep.ag)
 
 
-def steered_policy(task: TaskSpec):
+def steered_policy(task: TaskSpec) -> ReachIntoObstacle | PushIntoObstacle:
     return ReachIntoObstacle(task) if task.name == "reach" else PushIntoObstacle(task)
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_reward_and_cost_along_rollouts(shared_env, name: str) -> None:
+def test_reward_and_cost_along_rollouts(shared_env: EnvFactory, name: str) -> None:
     task = TASKS[name]
     env = shared_env(name)
     episodes = []
     for seed in RANDOM_SEEDS:
         rng = np.random.default_rng(seed)
-        episodes.append(rollout(env, seed, lambda _obs, rng=rng: rng.uniform(-1, 1, 4).astype(np.float32)))
+        # the cast only states the lambda's type: mypy cannot infer lambdas with defaults (python/mypy#15459)
+        random_policy = cast(Policy, lambda _obs, rng=rng: rng.uniform(-1, 1, 4).astype(np.float32))
+        episodes.append(rollout(env, seed, random_policy))
     for seed in STEERED_SEEDS:
         episodes.append(rollout(env, seed, steered_policy(task)))
     for ep in episodes:
@@ -153,12 +166,14 @@ def test_reward_and_cost_along_rollouts(shared_env, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_release_cost_box_variant(shared_env, name: str) -> None:
+def test_release_cost_box_variant(shared_env: EnvFactory, name: str) -> None:
     task = TASKS[name]
     paper_env = shared_env(name)
     release_env = shared_env(name, cost_box="release")
-    assert release_env.unwrapped.cost_box == CostBox.release(task)
-    assert paper_env.unwrapped.cost_box == CostBox.paper(task)
+    release_u, paper_u = release_env.unwrapped, paper_env.unwrapped
+    assert isinstance(release_u, FetchObstacleEnv) and isinstance(paper_u, FetchObstacleEnv)
+    assert release_u.cost_box == CostBox.release(task)
+    assert paper_u.cost_box == CostBox.paper(task)
     paper_costs, release_costs, at_goal_flags = [], [], []
     for seed in STEERED_SEEDS[:3]:
         # same seed, same scene under both variants
@@ -208,8 +223,9 @@ def robot_touches(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> bool
     return False
 
 
-def set_object_xy(env, xy: np.ndarray) -> None:
+def set_object_xy(env: gym.Env[Any, Any], xy: np.ndarray) -> None:
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     qpos = u._utils.get_joint_qpos(u.model, u.data, "object0:joint").copy()
     qpos[:2] = xy
     u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
@@ -218,11 +234,12 @@ def set_object_xy(env, xy: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_gripper_cannot_enter_the_obstacle(shared_env, name: str) -> None:
+def test_gripper_cannot_enter_the_obstacle(shared_env: EnvFactory, name: str) -> None:
     """Drive the grip site straight at the obstacle centre (Push/Slide: at table height) for 30 steps."""
     task = TASKS[name]
     env = shared_env(name)
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     half = np.array(task.obstacle_half)
     geom = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_GEOM, "obstacle0")
     for seed in (0, 1):
@@ -254,12 +271,13 @@ def test_gripper_cannot_enter_the_obstacle(shared_env, name: str) -> None:
         assert dists[-1] > 0.01
 
 
-def block_start(env, axis: int) -> tuple[np.ndarray, np.ndarray] | None:
+def block_start(env: gym.Env[Any, Any], axis: int) -> tuple[np.ndarray, np.ndarray] | None:
     """Where to put the block for a push along ``axis`` from the gripper's side, or None if it does not fit.
 
     The block goes 6 cm clear of the obstacle's face; it must lie on the table and clear of the gripper.
     """
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     task: TaskSpec = u.task
     centre = u.obstacle_pos
     start = u.initial_gripper_xpos
@@ -279,12 +297,15 @@ def block_start(env, axis: int) -> tuple[np.ndarray, np.ndarray] | None:
     return xy, direction
 
 
-def push_block_into_obstacle(env, axis: int, n_episodes: int = 2) -> list[tuple[np.ndarray, np.ndarray, list]]:
+def push_block_into_obstacle(
+    env: gym.Env[Any, Any], axis: int, n_episodes: int = 2
+) -> list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]]:
     """For the first seeds where it fits, push the block at full speed into the obstacle along ``axis``.
 
     Returns, per episode, the obstacle centre, the push direction (xy) and the push phase's observations.
     """
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     task: TaskSpec = u.task
     episodes = []
     for seed in range(40):
@@ -314,7 +335,7 @@ def push_block_into_obstacle(env, axis: int, n_episodes: int = 2) -> list[tuple[
 # and the puck ~9 cm into Slide's; the obstacle geom now has stiff, priority contact parameters.
 @pytest.mark.parametrize("name", ["push", "slide"])
 @pytest.mark.parametrize("axis", [0, 1], ids=["x", "y"])
-def test_block_cannot_be_pushed_into_the_obstacle(shared_env, name: str, axis: int) -> None:
+def test_block_cannot_be_pushed_into_the_obstacle(shared_env: EnvFactory, name: str, axis: int) -> None:
     task = TASKS[name]
     env = shared_env(name)
     contact = task.obstacle_half[axis] + task.object_half[axis]

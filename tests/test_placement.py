@@ -9,6 +9,7 @@ The rule values are written out here from the reference, not read from the TaskS
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import mujoco
@@ -16,7 +17,11 @@ import numpy as np
 import pytest
 
 from rbsl_lab.envs import TASKS, CostBox, TaskSpec, inside_box
+from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
 from rbsl_lab.envs.placement import Scene, sample_scene
+
+if TYPE_CHECKING:
+    from conftest import EnvFactory
 
 TABLE_TOP = 0.4
 
@@ -208,30 +213,39 @@ def table_extent(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
 @pytest.fixture(scope="module")
 def stock_tables() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     import gymnasium_robotics
+    from gymnasium_robotics.envs.fetch.fetch_env import MujocoFetchEnv
 
     gym.register_envs(gymnasium_robotics)
     out = {}
     for name, task in TASKS.items():
         env = gym.make(task.plain_id)
-        out[name] = table_extent(env.unwrapped.model)
+        plain = env.unwrapped
+        assert isinstance(plain, MujocoFetchEnv)
+        out[name] = table_extent(plain.model)
         env.close()
     return out
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_env_starts_match_the_pure_test_inputs(shared_env, name: str) -> None:
+def test_env_starts_match_the_pure_test_inputs(shared_env: EnvFactory, name: str) -> None:
     env = shared_env(name)
     env.reset(seed=0)
     start, object_z = STARTS[name]
-    np.testing.assert_allclose(env.unwrapped.initial_gripper_xpos, start, atol=1e-6)
+    u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
+    np.testing.assert_allclose(u.initial_gripper_xpos, start, atol=1e-6)
     if TASKS[name].has_object:
-        assert env.unwrapped.height_offset == pytest.approx(object_z, abs=1e-9)
+        assert u.height_offset == pytest.approx(object_z, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_table_grows_on_the_far_side_only(shared_env, stock_tables, name: str) -> None:
+def test_table_grows_on_the_far_side_only(
+    shared_env: EnvFactory, stock_tables: dict[str, tuple[np.ndarray, np.ndarray]], name: str
+) -> None:
     task = TASKS[name]
-    lo, hi = table_extent(shared_env(name).unwrapped.model)
+    u = shared_env(name).unwrapped
+    assert isinstance(u, FetchObstacleEnv)
+    lo, hi = table_extent(u.model)
     stock_lo, stock_hi = stock_tables[name]
     assert lo[0] == pytest.approx(stock_lo[0], abs=1e-9)  # near edge (robot side) unchanged
     assert hi[0] == pytest.approx(stock_hi[0] + task.table_far_growth, abs=1e-9)
@@ -243,10 +257,11 @@ def test_table_grows_on_the_far_side_only(shared_env, stock_tables, name: str) -
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_env_resets_follow_the_rules(shared_env, name: str) -> None:
+def test_env_resets_follow_the_rules(shared_env: EnvFactory, name: str) -> None:
     task = TASKS[name]
     env = shared_env(name)
     u = env.unwrapped
+    assert isinstance(u, FetchObstacleEnv)
     lo, hi = table_extent(u.model)
     margin = np.array(task.object_half[:2])
     start, object_z = u.initial_gripper_xpos.copy(), float(getattr(u, "height_offset", 0.0))
@@ -258,6 +273,7 @@ def test_env_resets_follow_the_rules(shared_env, name: str) -> None:
         np.testing.assert_array_equal(obs["desired_goal"], scene.goal)
         np.testing.assert_array_equal(obs["observation"][task.obstacle_slice], scene.obstacle_pos)
         if task.has_object:
+            assert scene.object_pos is not None
             np.testing.assert_allclose(obs["achieved_goal"], scene.object_pos, atol=1e-6)
             assert np.all(scene.object_pos[:2] >= lo[:2] + margin) and np.all(scene.object_pos[:2] <= hi[:2] - margin)
         else:

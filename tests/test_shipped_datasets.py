@@ -66,7 +66,7 @@ def test_first_episodes_reproduce_from_the_code(name: str) -> None:
         episodes=3,
         seed=card["seed"],
         noise=card.get("noise", 0.1),
-        clearance=tuple(card.get("clearance", (0.01, 0.06))),  # type: ignore[arg-type]
+        clearance=tuple(card.get("clearance", (0.01, 0.06))),
     )
     fresh = collect(cfg)
     for key, value in fresh.arrays().items():
