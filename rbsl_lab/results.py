@@ -178,6 +178,7 @@ def learning_curve(run_dir: Path) -> list[dict[str, Any]]:
 def format_curve(run_dir: Path, points: list[dict[str, Any]]) -> str:
     """A fixed-width table of :func:`learning_curve`'s points, headed by the run's identity.
 
+    The head names the fields that differ from the run's preset and variant (``--set``).
     Columns without meaning for the run's algorithm (pi_r share without RbSL, mean Q_C without a
     cost critic) are left out; a metric a point lacks (an older run) prints as ``-``.
 
@@ -185,10 +186,15 @@ def format_curve(run_dir: Path, points: list[dict[str, Any]]) -> str:
         run_dir: The run directory (for its config).
         points: Its evaluations, from :func:`learning_curve`.
     """
+    from rbsl_lab.algos.config import resolve_config
     from rbsl_lab.runs import read_config
 
     cfg = read_config(run_dir)
     head = f"{run_dir}: {cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed} ({cfg.preset}, {cfg.variant})"
+    base = resolve_config(cfg.algo, cfg.task, cfg.mix, cfg.seed, cfg.preset, cfg.variant).to_dict()
+    overrides = [f"{k}={v}" for k, v in cfg.to_dict().items() if base[k] != v]
+    if overrides:
+        head += " with " + " ".join(overrides)
     if not points:
         return head + "\n  no evaluation yet"
     absent = {"eval/recovery_frac"} if cfg.algo != "rbsl" else set()  # no pi_r

@@ -177,6 +177,10 @@ def test_learning_curve_reads_every_evaluation(data_dir: Path, tmp_path: Path) -
     assert "pi_r share" in text and len(text.splitlines()) == 4
     proc = _cli("curve", str(tmp_path / "run"))
     assert proc.returncode == 0 and proc.stdout.strip() == text
+    over = resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke", hidden=16, cycles=3)
+    train(over, tmp_path / "over", data_dir)
+    head = format_curve(tmp_path / "over", learning_curve(tmp_path / "over")).splitlines()[0]
+    assert head.endswith("(smoke, paper) with hidden=16 cycles=3")
     proc = _cli("curve", str(tmp_path))
     assert proc.returncode == 2 and "not a run directory" in proc.stderr
 
