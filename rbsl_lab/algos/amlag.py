@@ -98,7 +98,8 @@ class AMLag(nn.Module):
     """Actionable Models' actor and critic, a cost critic, and the Lagrange multiplier.
 
     Args:
-        cfg: The run config (``am_*`` and ``pid_*`` fields).
+        cfg: The run config (``pid``, ``pid_*``, ``lagrange_init``,
+            ``amlag_threshold``, ``neg_actions``, sizes and ``lr_goal``).
         obs_norm: Observation normaliser.
         goal_norm: Goal normaliser.
         generator: Torch generator (conservative-term actions).

@@ -36,9 +36,9 @@ class TrainConfig:
         layers: Hidden layers of every network.
         batch_size: Transitions per goal-side (and discriminator) gradient update.
         recovery_batch_size: Transitions per recovery-side update (RbSL; the release: 512, as
-            its goal side). D_rec is a few hundred episodes and each recovery update also runs
-            Q_r on ``neg_actions`` candidates per state, so this side takes ~75% of an RbSL cycle
-            at equal batches; the tiny preset halves its batch.
+            its goal side). Each recovery update also runs Q_r on ``neg_actions`` candidates
+            per state, so this side takes ~75% of an RbSL cycle at equal batches; the tiny
+            preset halves its batch.
         cycles: Training cycles; each runs the recovery updates, then the goal updates, then a
             Polyak update of all target networks.
         goal_updates: Goal-side updates per cycle (release: 20).
