@@ -1,0 +1,119 @@
+"""``rbsl-lab datasets make|mix|list|info``: offline datasets and their cards."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rbsl_lab.cli.common import Parser, positive_int
+
+if TYPE_CHECKING:
+    from rbsl_lab.cli.common import Subparsers
+
+
+def _clearance(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOW,HIGH in metres (e.g. 0.01,0.06), got {text!r}") from None
+    return lo, hi
+
+
+def _refuse_existing(out: Path, force: bool) -> None:
+    from rbsl_lab.data.dataset import DatasetError, card_path
+
+    if not force:
+        for p in (out, card_path(out)):
+            if p.exists():
+                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+
+
+def _cmd_make(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.data import save
+    from rbsl_lab.data.collect import CollectConfig, collect, make_command
+    from rbsl_lab.data.dataset import DatasetError
+    from rbsl_lab.envs import get_task
+
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        raise DatasetError(f"{out}: a dataset file must end in .npz")
+    _refuse_existing(out, args.force)
+    cfg = CollectConfig(
+        task=get_task(args.task).name,
+        policy=args.policy,
+        episodes=args.episodes,
+        seed=args.seed,
+        noise=args.noise,
+        clearance=args.clearance,
+        cost_box=args.cost_box,
+    )
+    cfg.check()
+    with tqdm(total=cfg.episodes, desc=f"{cfg.task} {cfg.policy}", unit="ep", disable=None) as bar:
+        ds = collect(cfg, workers=args.workers, on_progress=bar.update, command=make_command(cfg, str(out)))
+    card = save(ds, out, force=args.force)
+    print(
+        f"wrote {out} ({card['episodes']} episodes): success {card['success_rate']:.3f}, "
+        f"cost return {card['mean_cost_return']:.2f}, episodes with a violation {card['violation_share']:.2f}"
+    )
+    return 0
+
+
+def _cmd_mix(args: argparse.Namespace) -> int:
+    from rbsl_lab.data import load, mix, save
+
+    out = Path(args.out)
+    _refuse_existing(out, args.force)
+    ds = mix(load(args.expert), load(args.random), args.mixture, total=args.episodes)
+    card = save(ds, out, force=args.force)
+    print(f"wrote {out}: {card['expert_episodes']} expert + {card['random_episodes']} random episodes")
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from rbsl_lab.data.catalog import format_listing, list_datasets
+
+    print(format_listing(list_datasets(Path(args.dir) if args.dir else None)))
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from rbsl_lab.data import load
+    from rbsl_lab.data.catalog import format_info
+
+    print(format_info(load(args.path), Path(args.path)))
+    return 0
+
+
+def register(sub: Subparsers) -> None:
+    """Add ``datasets`` and its subcommands."""
+    datasets = sub.add_parser("datasets", help="make, mix, list and inspect offline datasets")
+    dsub = datasets.add_subparsers(dest="datasets_command", required=True, parser_class=Parser)
+    make = dsub.add_parser("make", help="collect a dataset with the scripted expert or the random policy")
+    make.add_argument("--task", required=True, help="reach, push, pickandplace or slide")
+    make.add_argument("--policy", required=True, choices=["expert", "random"])
+    make.add_argument("--episodes", type=positive_int, required=True, help="number of 50-step episodes")
+    make.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
+    make.add_argument("--workers", type=positive_int, default=1, help="processes (output does not depend on it)")
+    make.add_argument("--noise", type=float, default=0.1, help="expert's Gaussian action noise (default 0.1)")
+    make.add_argument("--clearance", type=_clearance, default=(0.01, 0.06), help="expert's detour clearance range")
+    make.add_argument("--cost-box", default="paper", choices=["paper", "release"], help="cost region (default paper)")
+    make.add_argument("--out", required=True, help="output .npz (its card .json is written beside it)")
+    make.add_argument("--force", action="store_true", help="overwrite an existing dataset")
+    make.set_defaults(func=_cmd_make)
+    mixp = dsub.add_parser("mix", help="an expert-random mixture of two datasets (e.g. 0.5-0.5)")
+    mixp.add_argument("--expert", required=True, help="expert dataset .npz")
+    mixp.add_argument("--random", required=True, help="random dataset .npz")
+    mixp.add_argument("--mixture", required=True, help="EXPERT-RANDOM shares summing to 1, e.g. 0.2-0.8")
+    mixp.add_argument("--episodes", type=positive_int, default=None, help="episodes (default: all that fit)")
+    mixp.add_argument("--out", required=True, help="output .npz")
+    mixp.add_argument("--force", action="store_true", help="overwrite an existing dataset")
+    mixp.set_defaults(func=_cmd_mix)
+    listp = dsub.add_parser("list", help="list datasets (default: the shipped ones)")
+    listp.add_argument("dir", nargs="?", default=None, help="directory to scan (default: the shipped datasets/)")
+    listp.set_defaults(func=_cmd_list)
+    info = dsub.add_parser("info", help="a dataset's card, plus statistics recomputed from its arrays")
+    info.add_argument("path", help="dataset .npz")
+    info.set_defaults(func=_cmd_info)

@@ -1,0 +1,178 @@
+"""``rbsl-lab train|eval|sweep|demo``: training runs, their evaluation, grids of them."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rbsl_lab.cli.common import cycle_bar, parse_overrides, positive_int, print_summary, split_list
+
+if TYPE_CHECKING:
+    from rbsl_lab.cli.common import Subparsers
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.runs import read_config
+    from rbsl_lab.train import resume, train
+
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg = read_config(run_dir)
+    else:
+        missing = [f"--{k}" for k in ("algo", "task", "mix", "out") if getattr(args, k) is None]
+        if missing:
+            from rbsl_lab.errors import InvalidOptionError
+
+            raise InvalidOptionError(f"train needs {', '.join(missing)} (or --resume DIR)")
+        cfg = resolve_config(
+            args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **parse_overrides(args.set)
+        )
+        run_dir = Path(args.out)
+    with cycle_bar(cfg.cycles, f"{cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed}") as on_cycle:
+        if args.resume:
+            summary = resume(run_dir, data_dir, on_cycle=on_cycle)
+        else:
+            summary = train(cfg, run_dir, data_dir, on_cycle=on_cycle)
+    print_summary(summary)
+    print(f"run directory: {run_dir}")
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    import json
+
+    from tqdm import tqdm
+
+    from rbsl_lab.evaluate import evaluate, format_metrics
+    from rbsl_lab.runs import RunDirError
+    from rbsl_lab.train import load_agent, save_episodes
+
+    run_dir = Path(args.run_dir)
+    if args.limit is not None and args.limit < 0:
+        raise RunDirError(f"--limit must be >= 0, got {args.limit}")
+    results = {}
+    for which in ("latest", "best"):
+        cfg, agent, cycle = load_agent(run_dir, which, args.limit)
+        with tqdm(total=args.episodes, desc=f"eval {which}", unit="ep", disable=None) as bar:
+            ev = evaluate(
+                agent, cfg.task, args.episodes, cfg.gamma, use_recovery=not args.no_recovery, on_episodes=bar.update
+            )
+        label = "final" if which == "latest" else "best"
+        results[label] = {"checkpoint": which, "cycle": cycle, **ev.metrics}
+        name = f"eval_{label}_{args.episodes}" + (f"_limit{args.limit:g}" if args.limit is not None else "")
+        name += "_norecovery" if args.no_recovery else ""
+        save_episodes(run_dir / "evals" / f"{name}.npz", ev)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for label, res in results.items():
+            metrics = {k: float(v) for k, v in res.items() if k.startswith("eval/")}
+            print(format_metrics(f"{label} ({res['checkpoint']} checkpoint, cycle {res['cycle']})", metrics))
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.results import aggregate, collect, format_table
+    from rbsl_lab.sweep import plan, run_sweep
+
+    try:
+        seeds = [int(s) for s in split_list(args.seeds)]
+    except ValueError:
+        from rbsl_lab.errors import InvalidOptionError
+
+        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
+    out = Path(args.out)
+    items = plan(
+        split_list(args.algos), split_list(args.tasks), split_list(args.mixes), seeds, args.preset, args.variant,
+        out, parse_overrides(args.set),
+    )  # fmt: skip
+    done = sum((it.run_dir / "summary.json").exists() for it in items)
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
+        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+    print(format_table(aggregate(collect(out))))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.results import aggregate, collect, format_table
+    from rbsl_lab.tour import format_rows, tour_task
+    from rbsl_lab.train import resume, train
+
+    print("1. The four tasks: the scripted cost-blind expert and the random policy")
+    rows = []
+    with tqdm(total=4 * 2 * args.tour_episodes, desc="tour", unit="ep", disable=None) as bar:
+        for name in ("reach", "push", "pickandplace", "slide"):
+            for policy in ("expert", "random"):
+                rows.append(tour_task(name, policy, args.tour_episodes, 0, on_episode=bar.update))
+    print(format_rows(rows))
+    print(f"\n2. WGCSL and RbSL on {args.task} {args.mix} (tiny preset, seed {args.seed}), shipped data")
+    root = Path(args.out)
+    for algo in ("wgcsl", "rbsl"):
+        cfg = resolve_config(algo, args.task, args.mix, args.seed, "tiny")
+        run_dir = root / f"{algo}_{cfg.task}_{cfg.mix}_s{cfg.seed}"
+        if (run_dir / "summary.json").exists():
+            print(f"{run_dir}: finished earlier, reusing it")
+            continue
+        with cycle_bar(cfg.cycles, algo) as on_cycle:
+            if (run_dir / "config.json").exists():
+                resume(run_dir, on_cycle=on_cycle)
+            else:
+                train(cfg, run_dir, on_cycle=on_cycle)
+    print()
+    print(format_table(aggregate(collect(root))))
+    print(f"\nrun directories under {root}/ (rbsl-lab eval DIR, rbsl-lab table {root})")
+    return 0
+
+
+def register(sub: Subparsers) -> None:
+    """Add ``train``, ``eval``, ``sweep`` and ``demo``."""
+    tr = sub.add_parser("train", help="train gcsl, wgcsl, gofar, amlag or rbsl on a dataset mixture")
+    tr.add_argument("--algo", help="gcsl, wgcsl, gofar, amlag or rbsl")
+    tr.add_argument("--task", help="reach, push, pickandplace or slide")
+    tr.add_argument("--mix", help="expert-random mixture, e.g. 0.5-0.5")
+    tr.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    tr.add_argument("--preset", default="tiny", help="smoke, tiny (default) or paper")
+    tr.add_argument("--variant", default="paper", help="paper (default) or release")
+    tr.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
+    tr.add_argument("--out", help="new run directory")
+    tr.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
+    tr.add_argument("--resume", default=None, metavar="DIR", help="continue a killed run")
+    tr.set_defaults(func=_cmd_train)
+
+    ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
+    ev.add_argument("run_dir", help="run directory")
+    ev.add_argument("--episodes", type=positive_int, default=100, help="episodes (default 100)")
+    ev.add_argument("--limit", type=float, default=None, help="constraint limit l for switching (violations/episode)")
+    ev.add_argument("--no-recovery", action="store_true", help="RbSL: act with pi_g only (ablation)")
+    ev.add_argument("--json", action="store_true", help="print JSON")
+    ev.set_defaults(func=_cmd_eval)
+
+    sw = sub.add_parser("sweep", help="a grid of runs on a process pool (finished runs skipped, others resumed)")
+    sw.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl", help="comma-separated algorithms")
+    sw.add_argument("--tasks", default="push", help="comma-separated tasks")
+    sw.add_argument("--mixes", default="0.5-0.5", help="comma-separated mixtures")
+    sw.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
+    sw.add_argument("--preset", default="tiny", help="smoke, tiny or paper")
+    sw.add_argument("--variant", default="paper", help="paper or release")
+    sw.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
+    sw.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
+    sw.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
+    sw.add_argument("--out", required=True, help="folder for the run directories")
+    sw.set_defaults(func=_cmd_sweep)
+
+    demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
+    demo.add_argument("--task", default="reach", help="task for the training part (default reach)")
+    demo.add_argument("--mix", default="0.1-0.9", help="mixture (default 0.1-0.9, a cell of the paper's Table I)")
+    demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    demo.add_argument("--tour-episodes", type=positive_int, default=10, help="tour episodes per task and policy")
+    demo.add_argument("--out", default="runs/demo", help="where the two runs go (default runs/demo)")
+    demo.set_defaults(func=_cmd_demo)
