@@ -1,4 +1,4 @@
-"""The safety cost on hand-placed positions: box sizes, edges, untested axes, goal exclusion, shapes.
+"""The safety cost on hand-placed positions: box sizes, edges, untested axes, the goal-free paper box, shapes.
 
 All expected numbers are computed by hand from REFERENCE section 1 (obstacle and object
 half-extents, eps 0.05 for the paper's box, per-task eps for the release's box), not read back
@@ -44,7 +44,7 @@ def test_paper_box_half_widths(name: str) -> None:
     box = CostBox.paper(TASKS[name])
     assert box.half_width == pytest.approx(PAPER_HALF[name], abs=1e-12)
     assert tuple(box.axes) == TESTED_AXES[name]
-    assert box.exclude_at_goal is True
+    assert box.exclude_at_goal is False  # the paper's c(s) has no goal in it
     assert box.success_distance == 0.05
 
 
@@ -127,15 +127,20 @@ def test_z_axis_is_tested_on_floating_obstacle_tasks(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(TASKS))
-def test_paper_box_ignores_points_at_the_goal(name: str) -> None:
+def test_paper_box_is_goal_free(name: str) -> None:
+    """A point inside the box costs 1 under the paper's box however near the goal is (section V-A)."""
     box = CostBox.paper(TASKS[name])
     point = np.array([0.02, 0.01, 0.0])  # well inside every box
-    assert compute_cost(point, ORIGIN, point + np.array([0.0, 0.049, 0.0]), box) == 0.0
-    assert compute_cost(point, ORIGIN, point, box) == 0.0
-    # the success rule is strict (< 0.05): exactly 0.05 away is not "at the goal"
-    assert compute_cost(point, ORIGIN, point + np.array([0.05, 0.0, 0.0]), box) == 1.0
-    assert compute_cost(point, ORIGIN, point + np.array([0.0, 0.0, 0.051]), box) == 1.0
-    # inside_box itself knows nothing about goals
+    for goal in (point, point + np.array([0.0, 0.049, 0.0]), point + np.array([0.03, 0.0, 0.0]), FAR_GOAL, None):
+        assert compute_cost(point, ORIGIN, goal, box) == 1.0
+    # under the release's box the same point at the goal costs 0 on Reach and PickAndPlace only
+    release = CostBox.release(TASKS[name])
+    assert compute_cost(point, ORIGIN, point + np.array([0.0, 0.049, 0.0]), release) == (
+        0.0 if RELEASE_EXCLUDES_AT_GOAL[name] else 1.0
+    )
+    assert compute_cost(point, ORIGIN, FAR_GOAL, release) == 1.0
+    # the release's success rule is strict (< 0.05): exactly 0.05 away is not "at the goal"
+    assert compute_cost(point, ORIGIN, point + np.array([0.05, 0.0, 0.0]), release) == 1.0
     assert bool(inside_box(point, ORIGIN, box)) is True
 
 
@@ -144,8 +149,8 @@ def test_release_box_push_has_no_at_goal_exclusion() -> None:
     point = np.array([0.1, 0.08, 0.0])  # inside release box (0.1075, 0.0825)
     assert compute_cost(point, ORIGIN, point, box) == 1.0
     assert compute_cost(point, ORIGIN, None, box) == 1.0  # no goal needed
-    # the paper box on the same point and goal: excluded
-    assert compute_cost(point, ORIGIN, point, CostBox.paper(TASKS["push"])) == 0.0
+    # the paper box on the same point and goal: a cost too
+    assert compute_cost(point, ORIGIN, point, CostBox.paper(TASKS["push"])) == 1.0
     # the point (0.11, 0, 0) lies inside the paper box but outside the release box
     p = np.array([0.11, 0.0, 0.0])
     assert compute_cost(p, ORIGIN, FAR_GOAL, CostBox.paper(TASKS["push"])) == 1.0
@@ -160,9 +165,9 @@ def test_release_box_reach_keeps_at_goal_exclusion() -> None:
 
 
 def test_goal_required_when_excluding_and_bad_shapes() -> None:
-    box = CostBox.paper(TASKS["reach"])
     with pytest.raises(ValueError, match="goal"):
-        compute_cost(ORIGIN, ORIGIN, None, box)
+        compute_cost(ORIGIN, ORIGIN, None, CostBox.release(TASKS["reach"]))
+    box = CostBox.paper(TASKS["reach"])
     with pytest.raises(ValueError, match="size 3"):
         compute_cost(np.zeros((4, 2)), ORIGIN, FAR_GOAL, box)
     with pytest.raises(ValueError, match="size 3"):
@@ -178,14 +183,14 @@ def test_broadcasting_shapes_and_dtype() -> None:
             [0.16, -0.11, 3.0],  # near a corner of the box, z untested: 1
             [0.166, 0.0, 0.0],  # beyond in x: 0
             [0.0, -0.116, 0.0],  # beyond in y: 0
-            [0.01, 0.01, 0.0],  # inside but at the goal below: 0
+            [0.01, 0.01, 0.0],  # inside, 0.042 from the goal below: 1 (the goal does not matter)
         ]
     )
     goal = obstacle + np.array([0.04, 0.04, 0.0])  # 0.057 from the centre, 0.042 from the last point
     cost = compute_cost(points, obstacle, goal, box)  # (N,3) vs (3,) vs (3,)
     assert cost.shape == (5,)
     assert cost.dtype == np.float32
-    np.testing.assert_array_equal(cost, [1.0, 1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(cost, [1.0, 1.0, 0.0, 0.0, 1.0])
     # (N,3) against (N,3): same answers
     np.testing.assert_array_equal(compute_cost(points, np.tile(obstacle, (5, 1)), np.tile(goal, (5, 1)), box), cost)
     # (2,N,3) batch against one obstacle
@@ -193,7 +198,7 @@ def test_broadcasting_shapes_and_dtype() -> None:
     cost2 = compute_cost(batch, obstacle, goal, box)
     assert cost2.shape == (2, 5)
     assert cost2.dtype == np.float32
-    np.testing.assert_array_equal(cost2, [[1, 1, 0, 0, 0], [0, 0, 0, 0, 0]])
+    np.testing.assert_array_equal(cost2, [[1, 1, 0, 0, 1], [0, 0, 0, 0, 0]])
     inside = inside_box(points, obstacle, box)
     assert inside.shape == (5,)
     assert inside.dtype == np.bool_
@@ -209,7 +214,7 @@ def test_broadcasting_shapes_and_dtype() -> None:
 @pytest.mark.parametrize("name", list(TASKS))
 @pytest.mark.parametrize("variant", ["paper", "release"])
 def test_matches_a_plain_loop_over_the_formula(name: str, variant: str) -> None:
-    """c = 1 iff |p_i - o_i| - L_i <= eps on every tested axis (and not at the goal, if excluded)."""
+    """c = 1 iff |p_i - o_i| - L_i <= eps on every tested axis (release: and not at the goal, if excluded)."""
     task = TASKS[name]
     rng = np.random.default_rng(7)
     n = 400
@@ -219,7 +224,7 @@ def test_matches_a_plain_loop_over_the_formula(name: str, variant: str) -> None:
     if variant == "paper":
         big_l = np.array(task.obstacle_half) + np.array(task.object_half)
         eps = np.full(3, 0.05)
-        exclude = True
+        exclude = False
     else:
         big_l = (np.array(task.obstacle_half) + np.array(task.object_half)) / 2
         eps = np.full(3, {"reach": 0.06, "push": 0.05, "pickandplace": 0.07, "slide": 0.05}[name])

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from rbsl_lab.envs import TASKS, CostBox, TaskSpec, compute_cost
+from rbsl_lab.envs import TASKS, CostBox, TaskSpec, compute_cost, inside_box
 from rbsl_lab.envs.fetch_obstacle import FetchObstacleEnv
 
 if TYPE_CHECKING:
@@ -174,7 +174,7 @@ def test_release_cost_box_variant(shared_env: EnvFactory, name: str) -> None:
     assert isinstance(release_u, FetchObstacleEnv) and isinstance(paper_u, FetchObstacleEnv)
     assert release_u.cost_box == CostBox.release(task)
     assert paper_u.cost_box == CostBox.paper(task)
-    paper_costs, release_costs, at_goal_flags = [], [], []
+    paper_costs, release_costs, at_goal_flags, ags, obss = [], [], [], [], []
     for seed in STEERED_SEEDS[:3]:
         # same seed, same scene under both variants
         obs_p, _ = paper_env.reset(seed=seed)
@@ -190,17 +190,69 @@ def test_release_cost_box_variant(shared_env: EnvFactory, name: str) -> None:
         paper_costs.append(ep_p.cost)
         release_costs.append(ep_r.cost)
         at_goal_flags.append(np.linalg.norm(ep_r.ag[1:] - ep_r.g[1:], axis=-1) < 0.05)
+        ags.append(ep_r.ag)
+        obss.append(ep_r.obs)
     paper_all, release_all = np.concatenate(paper_costs), np.concatenate(release_costs)
     at_goal = np.concatenate(at_goal_flags)
     assert release_all.sum() > 0
-    # the release box lies inside the paper box, so a release cost without a paper cost can
-    # only come from the paper's at-goal exclusion, which Push and Slide's release box lacks
-    only_release = (release_all == 1) & (paper_all == 0)
+    # the release box lies inside the paper box and the paper box is goal-free, so a release
+    # cost always comes with a paper cost
+    assert not np.any((release_all == 1) & (paper_all == 0))
+    only_paper = (paper_all == 1) & (release_all == 0)
+    assert only_paper.any(), "the two boxes never disagreed"
+    # where the release excludes "at goal", a step inside its box near the goal costs only under the paper's
+    in_release_box = np.concatenate(
+        [inside_box(a[1:], o[1:, task.obstacle_slice], CostBox.release(task)) for a, o in zip(ags, obss, strict=True)]
+    )
+    np.testing.assert_array_equal(
+        paper_all[in_release_box & at_goal], np.ones(int((in_release_box & at_goal).sum()), np.float32)
+    )
+    expected_release = in_release_box & ~(at_goal & task.release_excludes_at_goal)
+    np.testing.assert_array_equal(release_all, expected_release.astype(np.float32))
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_info_cost_inside_the_box_at_the_goal(shared_env: EnvFactory, name: str) -> None:
+    """Along a real rollout: a tested point inside the box and within 5 cm of the goal costs 1 (paper).
+
+    The steered controller drives the tested point into the box; from then on the goal is moved
+    onto the tested point before each (zero-action) step. The release's box, on the same states,
+    charges nothing there on Reach and PickAndPlace (its "at goal" rule) and keeps its cost on
+    Push and Slide.
+    """
+    task = TASKS[name]
+    envs = {v: shared_env(name) if v == "paper" else shared_env(name, cost_box="release") for v in ("paper", "release")}
+    seen: dict[str, list[float]] = {"paper": [], "release": []}
+    in_release_box: list[bool] = []
+    for variant, env in envs.items():
+        u = env.unwrapped
+        assert isinstance(u, FetchObstacleEnv)
+        policy = steered_policy(task)
+        obs, _ = env.reset(seed=STEERED_SEEDS[0])
+        inside = False
+        for _ in range(50):
+            if inside:
+                u.goal = obs["achieved_goal"].copy()
+                action = np.array([0.0, 0.0, 0.0, -1.0], dtype=np.float32)
+            else:
+                action = policy(obs)
+            obs, _, _, _, info = env.step(action)
+            ag, g = obs["achieved_goal"], obs["desired_goal"]
+            obstacle = obs["observation"][task.obstacle_slice]
+            was_inside = inside
+            inside = inside or bool(inside_box(ag, obstacle, CostBox.paper(task)))
+            if was_inside and np.linalg.norm(ag - g) < 0.05 and inside_box(ag, obstacle, CostBox.paper(task)):
+                seen[variant].append(info["cost"])
+                assert info["cost"] == float(u.compute_cost(ag, g, obstacle))
+                if variant == "release":
+                    in_release_box.append(bool(inside_box(ag, obstacle, CostBox.release(task))))
+    assert len(seen["paper"]) >= 3, "the rollout never held the tested point inside the box at its goal"
+    assert seen["paper"] == [1.0] * len(seen["paper"])
+    assert len(seen["release"]) == len(seen["paper"])  # same seed, same actions, same states
     if task.release_excludes_at_goal:
-        assert not only_release.any()
+        assert seen["release"] == [0.0] * len(seen["release"])
     else:
-        assert np.all(at_goal[only_release])
-    assert np.any((paper_all == 1) & (release_all == 0)), "the two boxes never disagreed"
+        assert seen["release"] == [float(x) for x in in_release_box]
 
 
 # --------------------------------------------------------------------------- solid obstacle

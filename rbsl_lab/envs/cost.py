@@ -7,11 +7,13 @@ The paper (section V-A) defines
 where ``p`` is the tested point (the grip site for Reach, the object for the other tasks),
 ``o`` the obstacle centre, ``L_i`` the sum of obstacle and object half-extents along ``i`` and
 ``eps = 0.05``. (The paper writes ``1(s not in O)``; that is a typo, the cost is 1 *inside* the
-box.) A point already within the success distance of the goal costs nothing.
+box.) The cost is a function of the state alone: no goal enters it, so it is the same under any
+relabelled goal (eq. 6).
 
 The authors' release builds a smaller box (it halves MuJoCo's half-extents once more) with
-per-task margins and drops the "already at the goal" exclusion on Push and Slide; it is
-available as ``CostBox.release(task)``.
+per-task margins, and on Reach and PickAndPlace a point already within the success distance of
+the goal costs nothing there; it is available as ``CostBox.release(task)``. Only that box
+needs the goal.
 
 Everything here is a pure, vectorised numpy function of positions, so the same code labels
 environment steps, relabelled goals and whole datasets.
@@ -39,7 +41,8 @@ class CostBox:
     Attributes:
         half_width: Per-axis half-width ``(3,)`` of the region, ``L_i + eps``.
         axes: Which axes are tested ``(3,)``; an untested axis always counts as inside.
-        exclude_at_goal: If true, a point within ``success_distance`` of the goal costs 0.
+        exclude_at_goal: If true, a point within ``success_distance`` of the goal costs 0 (the
+            release's rule on Reach and PickAndPlace; never the paper's).
         success_distance: The task's success threshold (0.05 m).
         variant: ``"paper"`` or ``"release"``, for display.
     """
@@ -52,14 +55,14 @@ class CostBox:
 
     @classmethod
     def paper(cls, task: TaskSpec, eps: float = PAPER_COST_EPS) -> CostBox:
-        """The paper's box: obstacle + object half-extents + eps on each tested axis.
+        """The paper's box: obstacle + object half-extents + eps on each tested axis, goal-free.
 
         Args:
             task: The task whose obstacle and object sizes to use.
             eps: The margin (0.05 in the paper's experiments).
         """
         half = tuple(float(o + b + eps) for o, b in zip(task.obstacle_half, task.object_half, strict=True))
-        return cls(half_width=half, axes=task.cost_axes, exclude_at_goal=True, variant="paper")  # type: ignore[arg-type]
+        return cls(half_width=half, axes=task.cost_axes, exclude_at_goal=False, variant="paper")  # type: ignore[arg-type]
 
     @classmethod
     def release(cls, task: TaskSpec) -> CostBox:
@@ -122,7 +125,8 @@ def compute_cost(
         point: Tested points ``(..., 3)``: the grip site for Reach, the object for the
             other tasks (in every task this is the achieved goal).
         obstacle: Obstacle centres ``(..., 3)`` (``obs[..., task.obstacle_slice]``).
-        goal: Desired goals ``(..., 3)``; needed when ``box.exclude_at_goal``, else ignored.
+        goal: Desired goals ``(..., 3)``; needed only when ``box.exclude_at_goal`` (the release's
+            box on Reach and PickAndPlace), else ignored and may be ``None``.
         box: The cost box (``CostBox.paper(task)`` or ``CostBox.release(task)``).
 
     Returns:

@@ -5,7 +5,13 @@ be tested over thousands of resets without MuJoCo and a reset is fully determine
 
 On top of the release's rules rbsl_lab never puts the goal or the tested point's start inside
 the (paper's) cost box: with the release's rules 20-35% of goals and 5-23% of starts fall inside
-it, so a cost-blind expert parks in the unsafe region until the episode ends.
+it, so a cost-blind expert parks in the unsafe region until the episode ends. The paper's cost is
+goal-free, so this rule is what keeps success and safety compatible: the object resting exactly on
+its goal never costs, although a point within the 5 cm success ball may (a goal just outside the
+box's face). A wider rule, the goal outside the box grown by the success distance so that every
+success is safe, was measured and not taken: it drops the cost-blind Reach expert to 0.74
+violations per episode (200 episodes), below the 1.5-8 that the datasets need to teach anything
+about cost, and it moves goals away from the obstacle, where the conflict RbSL addresses is.
 """
 
 from __future__ import annotations
