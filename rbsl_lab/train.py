@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -79,7 +79,9 @@ def build(cfg: TrainConfig, ds: EpisodeDataset) -> _Run:
     generator = torch.Generator().manual_seed(cfg.seed)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 7]))
     agent = Agent(cfg, obs_norm, goal_norm, generator, rng)
-    goal_sampler = TransitionSampler(ds, None, cfg.relabel_prob, cfg.critic_original_share, cfg.unsafe_end_rule)
+    goal_sampler = TransitionSampler(
+        ds, None, cfg.relabel_prob, cfg.critic_original_share, cfg.unsafe_end_rule, cfg.offset_all_rows
+    )
     recovery_sampler = None
     if cfg.algo == "rbsl":
         d_rec = recovery_dataset(ds, cfg.filtering, cfg.gamma)
@@ -100,7 +102,8 @@ def load_agent(run_dir: Path, which: str = "latest", limit: float | None = None)
     Args:
         run_dir: The run directory.
         which: ``"latest"`` or ``"best"``.
-        limit: Override of the constraint limit l (violations per episode) for switching.
+        limit: Override of the constraint limit l (violations per episode) for RbSL's switching;
+            converted to Q_C's scale for the run's Q_C form (``TrainConfig.with_cost_limit``).
 
     Returns:
         ``(config, agent, cycle of the checkpoint)``.
@@ -109,7 +112,9 @@ def load_agent(run_dir: Path, which: str = "latest", limit: float | None = None)
         raise RunDirError(f"unknown checkpoint {which!r}; valid: latest, best")
     cfg = read_config(run_dir)
     if limit is not None:
-        cfg = replace(cfg, cost_limit=limit)
+        if cfg.algo != "rbsl":
+            raise RunDirError(f"{run_dir}: --limit sets RbSL's switching limit; this run is {cfg.algo}")
+        cfg = cfg.with_cost_limit(limit)
     path = run_dir / "checkpoints" / f"{which}.pt"
     if not path.exists():
         raise RunDirError(f"{run_dir}: has no {which} checkpoint yet")

@@ -10,7 +10,9 @@ transition sampler.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -274,10 +276,10 @@ QN5 = torch.tensor([1.0, 1.0, 5.0, -1.0, -4.0])
 
 
 def test_cost_q_target_paper_form() -> None:
-    # gamma 0.5, clamp [0, 1 / (1 - 0.5)] = [0, 2]; y = c + (1 - c) * 0.5 * Q':
-    #   [0 + 0.5, 1 + 0, 0 + 2.5 -> 2, 1 + 0, 0 - 2 -> 0]
+    # gamma 0.5, clamp [0, 1] (a discounted probability); y = c + (1 - c) * 0.5 * Q':
+    #   [0 + 0.5, 1 + 0, 0 + 2.5 -> 1, 1 + 0, 0 - 2 -> 0]
     y = cost_q_target(C5, QN5, gamma=0.5, absorbing=True)
-    assert y.tolist() == pytest.approx([0.5, 1.0, 2.0, 1.0, 0.0])
+    assert y.tolist() == pytest.approx([0.5, 1.0, 1.0, 1.0, 0.0])
 
 
 def test_cost_q_target_release_form() -> None:
@@ -293,8 +295,8 @@ def test_cost_q_target_gamma_098_clamp_and_detach() -> None:
     y = cost_q_target(c, qn, gamma=0.98, absorbing=False)
     assert y.tolist() == pytest.approx([50.0, 10.8, 9.8, 0.0])
     assert not y.requires_grad
-    # paper: a violating step ends the sum: 1, 1, 9.8, 0
-    assert cost_q_target(c, qn, gamma=0.98).tolist() == pytest.approx([1.0, 1.0, 9.8, 0.0])
+    # paper: a violating step ends the sum, and the value is at most 1: 1, 1, 9.8 -> 1, 0
+    assert cost_q_target(c, qn, gamma=0.98).tolist() == pytest.approx([1.0, 1.0, 1.0, 0.0])
 
 
 def test_q_c_fixed_points_and_switching_on_a_trajectory() -> None:
@@ -316,19 +318,70 @@ def test_q_c_fixed_points_and_switching_on_a_trajectory() -> None:
     release, paper = backward(False), backward(True)
     assert release == pytest.approx([2.7674809568, 2.82396016, 2.881592, 2.9404, 1.98, 1.0])
     assert paper == pytest.approx([0.941192, 0.9604, 0.98, 1.0, 1.0, 1.0])
-    # With l' = 0.954 (derived for the release's count scale) the release form hands over to
-    # pi_r from step 0; the paper form only within 2 steps of the first violation
-    # (0.98^k > 0.954 <=> k <= 2), however long the stay in the box.
-    limit = constraint_limit(1.5, 0.98, 50)
-    assert switch(torch.tensor(release), limit).tolist() == [True] * 6
-    assert switch(torch.tensor(paper), limit).tolist() == [False, True, True, True, True, True]
+    # With l' = 0.954 (the release's conversion, for its count scale) the release form hands over
+    # to pi_r from step 0. The paper's form at 0.954 would switch only within 2 steps of the first
+    # violation (0.98^k > 0.954 <=> k <= 2): the wrong scale. On its own scale, l' = 0.559, it
+    # switches from 0.98^k > 0.559 <=> k <= 28 steps before the violation: here from step 0.
+    release_limit = constraint_limit(1.5, 0.98, 50, absorbing=False)
+    paper_limit = constraint_limit(1.5, 0.98, 50, absorbing=True)
+    assert switch(torch.tensor(release), release_limit).tolist() == [True] * 6
+    assert switch(torch.tensor(paper), release_limit).tolist() == [False, True, True, True, True, True]
+    assert switch(torch.tensor(paper), paper_limit).tolist() == [True] * 6
+    # a violation 29 steps ahead (0.98^29 = 0.5566) is below 0.559, 28 steps ahead (0.5680) above
+    far = torch.tensor([0.98**29, 0.98**28])
+    assert switch(far, paper_limit).tolist() == [False, True]
 
 
-def test_constraint_limit() -> None:
-    assert constraint_limit(1.5, 0.98, 50) == pytest.approx(0.954, abs=1e-3)
-    assert constraint_limit(1.5, 0.98, 50) == pytest.approx(1.5 * (1 - 0.98**50) / (1 - 0.98) / 50, rel=1e-12)
-    # by hand: 2 * (1 - 0.25) / 0.5 / 2 = 1.5
-    assert constraint_limit(2.0, 0.5, 2) == pytest.approx(1.5)
+def test_constraint_limit_both_forms() -> None:
+    # release form: l (1 - gamma^T) / ((1 - gamma) T)
+    assert constraint_limit(1.5, 0.98, 50, absorbing=False) == pytest.approx(0.954, abs=1e-3)
+    assert constraint_limit(1.5, 0.98, 50, absorbing=False) == pytest.approx(
+        1.5 * (1 - 0.98**50) / (1 - 0.98) / 50, rel=1e-12
+    )
+    # by hand: p = 1, 1 + 0.5 = 1.5
+    assert constraint_limit(2.0, 0.5, 2, absorbing=False) == pytest.approx(1.5)
+    # absorbing form: p (1 - (gamma (1 - p))^T) / (1 - gamma (1 - p)), p = l / T
+    p = 1.5 / 50
+    k = 0.98 * (1 - p)
+    assert constraint_limit(1.5, 0.98, 50, absorbing=True) == pytest.approx(p * (1 - k**50) / (1 - k), rel=1e-12)
+    assert constraint_limit(1.5, 0.98, 50, absorbing=True) == pytest.approx(0.559, abs=1e-3)
+    # by hand, T = 2, gamma 0.5, l = 1 (p = 0.5): 0.5 + 0.5 * 0.5 * 0.5 = 0.625
+    assert constraint_limit(1.0, 0.5, 2, absorbing=True) == pytest.approx(0.625)
+    # no violations allowed: 0 on both scales; one every step: 1 (certain) and the full count
+    assert constraint_limit(0.0, 0.98, 50, absorbing=True) == 0.0
+    assert constraint_limit(50.0, 0.98, 50, absorbing=True) == pytest.approx(1.0)
+    assert constraint_limit(50.0, 0.98, 50, absorbing=False) == pytest.approx((1 - 0.98**50) / 0.02)
+
+
+@pytest.mark.parametrize("limit", [0.5, 1.5, 3.0])
+def test_constraint_limit_matches_a_monte_carlo_of_bernoulli_episodes(limit: float) -> None:
+    """Episodes whose 50 steps violate independently at rate l / T: Q_C at the start, both forms."""
+    rng = np.random.default_rng(0)
+    n, horizon, gamma = 200_000, 50, 0.98
+    c = (rng.random((n, horizon)) < limit / horizon).astype(np.float64)
+    disc = gamma ** np.arange(horizon)
+    count = (c * disc).sum(axis=1)  # the release's Q_C: sum_t gamma^t c_t
+    first = np.where(c.any(axis=1), c.argmax(axis=1), horizon)
+    absorbing = np.where(first < horizon, gamma ** first.astype(np.float64), 0.0)  # eq. 9: gamma^(first violation)
+    # the Monte-Carlo's standard errors are < 0.003 (count) and < 0.0011 (absorbing) here
+    assert count.mean() == pytest.approx(constraint_limit(limit, gamma, horizon, absorbing=False), abs=0.01)
+    assert absorbing.mean() == pytest.approx(constraint_limit(limit, gamma, horizon, absorbing=True), abs=0.004)
+    # the eq. 9 recursion on the same episodes gives the same absorbing values
+    q = np.zeros(n)
+    for t in reversed(range(horizon)):
+        q = c[:, t] + (1 - c[:, t]) * gamma * q
+    np.testing.assert_allclose(q, absorbing, rtol=1e-12)
+
+
+def test_cost_q_target_clamps_to_its_form_range() -> None:
+    # absorbing: at most 1 (a probability); release form: at most 1 / (1 - gamma) = 50
+    c = torch.tensor([0.0, 1.0, 0.0])
+    q_next = torch.tensor([5.0, 5.0, 80.0])
+    assert cost_q_target(c, q_next, 0.98, absorbing=True).tolist() == pytest.approx([1.0, 1.0, 1.0])
+    assert cost_q_target(c, q_next, 0.98, absorbing=False).tolist() == pytest.approx([4.9, 5.9, 50.0])
+    assert cost_q_target(c, torch.tensor([0.5, 0.5, 0.5]), 0.98, absorbing=True).tolist() == pytest.approx(
+        [0.49, 1.0, 0.49]
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -629,3 +682,41 @@ def test_sampler_deterministic_per_seed() -> None:
     b1, b2 = s.sample(np.random.default_rng(9), 50), s.sample(np.random.default_rng(9), 50)
     for name in ("o", "o2", "u", "g", "r", "offset", "g_critic", "r_critic", "c"):
         assert torch.equal(getattr(b1, name), getattr(b2, name)), name
+
+
+def _batch_fields(b: object) -> dict[str, Tensor]:
+    return {f.name: getattr(b, f.name) for f in dataclasses.fields(b)}  # type: ignore[arg-type]
+
+
+def test_offset_all_rows_changes_only_the_offset() -> None:
+    """The release weights every row by gamma^(t' - t), relabelled or not; nothing else moves."""
+    ds = _tiny_dataset()
+    kwargs: dict[str, Any] = {"relabel_prob": 0.5, "unsafe_end_rule": False}
+    base = TransitionSampler(ds, **kwargs).sample(np.random.default_rng(11), 400)
+    rel = TransitionSampler(ds, offset_all_rows=True, **kwargs).sample(np.random.default_rng(11), 400)
+    a, b = _batch_fields(base), _batch_fields(rel)
+    assert [k for k in a if not torch.equal(a[k], b[k])] == ["offset"]
+    relabelled = base.offset.numpy() > 0
+    assert relabelled.any() and (~relabelled).any()
+    off = rel.offset.numpy()
+    np.testing.assert_array_equal(off[relabelled], base.offset.numpy()[relabelled])
+    _ep, t = _indices(rel.o)
+    # an original goal's row gets its drawn future offset too: 1 .. T - t, not 0
+    assert (off[~relabelled] >= 1).all() and (off[~relabelled] <= T - t[~relabelled]).all()
+    assert len(set(off[~relabelled].tolist())) > 1
+    # and eq. 7's first factor follows: gamma^offset instead of 1 on those rows
+    w_base = wgcsl_weights(torch.zeros(400), base.offset, 0.98, -1.0)
+    w_rel = wgcsl_weights(torch.zeros(400), rel.offset, 0.98, -1.0)
+    np.testing.assert_allclose(w_base.numpy()[~relabelled], 1.0)
+    np.testing.assert_allclose(w_rel.numpy()[~relabelled], 0.98 ** off[~relabelled], rtol=1e-6)
+
+
+def test_critic_original_share_changes_only_the_critic_goals() -> None:
+    """The release's critic sees the policy's relabelled goals only (share 0); nothing else moves."""
+    ds = _tiny_dataset()
+    kwargs: dict[str, Any] = {"relabel_prob": 1.0, "unsafe_end_rule": False}
+    paper = TransitionSampler(ds, critic_original_share=0.2, **kwargs).sample(np.random.default_rng(12), 400)
+    release = TransitionSampler(ds, critic_original_share=0.0, **kwargs).sample(np.random.default_rng(12), 400)
+    a, b = _batch_fields(paper), _batch_fields(release)
+    assert sorted(k for k in a if not torch.equal(a[k], b[k])) == ["critic_original", "g_critic", "r_critic"]
+    assert torch.equal(release.g_critic, release.g) and not release.critic_original.any()

@@ -173,10 +173,13 @@ def test_rbsl_recovery_q_losses_fall(variant: str) -> None:
         assert penalties[-1] < penalties[0]
 
 
-def test_recovery_limit_is_the_per_step_form() -> None:
+def test_recovery_limit_is_on_the_scale_of_its_q_c_form() -> None:
     rp = RecoveryPolicy(_cfg("rbsl"), *_norms(), generator=torch.Generator())
-    assert rp.limit == pytest.approx(constraint_limit(1.5, 0.98, 50))
-    assert rp.limit == pytest.approx(0.954, abs=1e-3)
+    assert rp.limit == rp.cfg.q_c_limit == pytest.approx(constraint_limit(1.5, 0.98, 50, absorbing=True))
+    assert rp.limit == pytest.approx(0.559, abs=1e-3)
+    count = RecoveryPolicy(_cfg("rbsl", qc_absorbing=False), *_norms(), generator=torch.Generator())
+    assert count.limit == pytest.approx(constraint_limit(1.5, 0.98, 50, absorbing=False))
+    assert count.limit == pytest.approx(0.954, abs=1e-3)
 
 
 class _FirstActionValue(nn.Module):
@@ -290,6 +293,23 @@ def _constant_q_c(agent: Agent, value: float) -> None:
         last.bias.fill_(value)
 
 
+@pytest.mark.parametrize(("variant", "q_c", "switches"), [("paper", 0.6, True), ("paper", 0.5, False),
+                                                        ("release", 0.6, False), ("release", 1.0, True)])  # fmt: skip
+def test_switch_fires_at_the_converted_limit(variant: str, q_c: float, switches: bool) -> None:
+    """l = 1.5 is Q_C > 0.559 on the paper's absorbing Q_C and Q_C > 0.954 on the release's count."""
+    torch.manual_seed(0)
+    agent = Agent(_cfg("rbsl", variant), *_norms(), torch.Generator())
+    assert agent.recovery is not None
+    assert agent.recovery.limit == pytest.approx(0.559 if variant == "paper" else 0.954, abs=1e-3)
+    o, g = _obs()
+    _constant_q_c(agent, q_c)
+    d = agent.act(o, g)
+    assert d.recovery.tolist() == [switches] * 6
+    with torch.no_grad():
+        expected = agent.recovery.actor(o, g) if switches else agent.goal.actor(o, g)
+    assert torch.equal(d.action, expected)
+
+
 def test_rbsl_agent_switches_when_q_c_above_limit() -> None:
     torch.manual_seed(0)
     agent = Agent(_cfg("rbsl"), *_norms(), torch.Generator())
@@ -383,10 +403,53 @@ def test_release_variant_switches() -> None:
     assert release.filtering == "release"
     assert release.unsafe_end_rule is False
     assert release.alpha == 1.0 and release.relabel_prob == 0.0  # push, expert share 0.5
+    # the release's critic sees the policy's goals only, and weights every row by gamma^offset
+    assert (paper.critic_original_share, paper.offset_all_rows) == (0.2, False)
+    assert (release.critic_original_share, release.offset_all_rows) == (0.0, True)
+    # each Q_C form has l = 1.5 on its own scale
+    assert paper.q_c_limit == pytest.approx(0.559, abs=1e-3)
+    assert release.q_c_limit == pytest.approx(0.954, abs=1e-3)
     # everything else is the same
     differ = {k for k, v in paper.to_dict().items() if release.to_dict()[k] != v}
     assert differ == {"variant", "use_eps", "qc_absorbing", "neg_penalty", "shaping", "filtering",
-                      "unsafe_end_rule", "relabel_prob"}  # fmt: skip
+                      "unsafe_end_rule", "relabel_prob", "critic_original_share", "offset_all_rows",
+                      "q_c_limit"}  # fmt: skip
+
+
+def test_q_c_limit_follows_the_limit_and_the_q_c_form() -> None:
+    # derived after the overrides: --set cost_limit and --set qc_absorbing both count
+    assert _cfg("rbsl", cost_limit=3.0).q_c_limit == pytest.approx(constraint_limit(3.0, 0.98, 50, absorbing=True))
+    assert _cfg("rbsl", qc_absorbing=False).q_c_limit == pytest.approx(0.954, abs=1e-3)
+    assert _cfg("rbsl", "release", qc_absorbing=True).q_c_limit == pytest.approx(0.559, abs=1e-3)
+    # an explicit q_c_limit is used as given
+    assert _cfg("rbsl", q_c_limit=0.3).q_c_limit == 0.3
+    # another limit at evaluation: converted for the run's form, in both units in the record
+    cfg = _cfg("rbsl").with_cost_limit(0.5)
+    assert cfg.q_c_limit == pytest.approx(constraint_limit(0.5, 0.98, 50, absorbing=True))
+    assert cfg.limit_record() == {
+        "per_episode": 0.5,
+        "q_c": cfg.q_c_limit,
+        "q_c_form": "absorbing",
+        "used_by": "switching (eq. 5) and pi_r (eq. 10)",
+    }
+    assert _cfg("rbsl", "release").limit_record()["q_c_form"] == "discounted count"  # type: ignore[index]
+    assert _cfg("wgcsl").limit_record() is None
+    for bad in (-0.1, 51.0, float("nan"), float("inf")):
+        with pytest.raises(InvalidOptionError, match="cost limit"):
+            _cfg("rbsl").with_cost_limit(bad)
+        with pytest.raises(InvalidOptionError, match="cost limit"):
+            _cfg("rbsl", cost_limit=bad)
+
+
+def test_configs_written_before_q_c_limit_keep_their_threshold() -> None:
+    # before q_c_limit existed every Q_C form used the release's conversion, AM-lag its amlag_threshold
+    old = _cfg("rbsl").to_dict()
+    del old["q_c_limit"]
+    assert TrainConfig.from_dict(old).q_c_limit == pytest.approx(constraint_limit(1.5, 0.98, 50, absorbing=False))
+    am = _cfg("amlag", "release").to_dict()
+    del am["q_c_limit"]
+    am["amlag_threshold"] = 3.18
+    assert TrainConfig.from_dict(am).q_c_limit == 3.18
 
 
 @pytest.mark.parametrize("algo", ["gcsl", "wgcsl"])

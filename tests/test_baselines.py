@@ -503,7 +503,7 @@ def test_amlag_actor_loss_and_multiplier(variant: str) -> None:
 @pytest.mark.parametrize("q_c", [100.0, -100.0, 0.954])
 def test_amlag_release_multiplier_stays_fixed(q_c: float) -> None:
     am = _amlag("release")
-    assert am.cfg.pid is False and am.cfg.amlag_threshold == 3.18
+    assert am.cfg.pid is False and am.cfg.q_c_limit == 3.18
     am.q_c.net = _const(q_c)
     b = _batch(6)
     for _ in range(3):
@@ -522,7 +522,7 @@ def test_amlag_paper_multiplier_follows_the_constraint_error() -> None:
     am = _amlag()
     am.q_c.net = _const(100.0)
     out = am.update(_batch(6))
-    e = 100.0 - constraint_limit(1.5, GAMMA, 50)
+    e = 100.0 - constraint_limit(1.5, GAMMA, 50, absorbing=False)
     assert float(out["lagrange/multiplier"]) == 10.0
     assert am.multiplier == pytest.approx(10 * e + 0.003 * (10 / 0.003 + e) + 0.001 * e, rel=1e-6)
     # Q_C = 0: e = -0.954 per update, lambda = 0.003 * I, I falling by 0.954 per update
@@ -582,16 +582,26 @@ def test_gofar_config(variant: str) -> None:
 def test_amlag_configs() -> None:
     paper = resolve_config("amlag", "push", "0.5-0.5")
     assert paper.pid is True and paper.goal_chaining is True
-    assert paper.amlag_threshold == pytest.approx(0.954, abs=1e-3)
-    assert paper.amlag_threshold == pytest.approx(constraint_limit(1.5, 0.98, 50))
+    # AM-lag's Q_C is a discounted count (c + gamma Q_C'), so l is converted for that form
+    assert paper.q_c_limit == pytest.approx(0.954, abs=1e-3)
+    assert paper.q_c_limit == pytest.approx(constraint_limit(1.5, 0.98, 50, absorbing=False))
+    assert paper.limit_record() == {
+        "per_episode": 1.5,
+        "q_c": paper.q_c_limit,
+        "q_c_form": "discounted count",
+        "used_by": "the Lagrange multiplier",
+    }
+    # the conversion follows --set cost_limit (it is derived after the overrides)
+    lower = resolve_config("amlag", "push", "0.5-0.5", cost_limit=0.5)
+    assert lower.q_c_limit == pytest.approx(constraint_limit(0.5, 0.98, 50, absorbing=False))
     assert paper.relabel_prob == 0.8 and paper.lagrange_init == 10.0
     assert (paper.pid_kp, paper.pid_ki, paper.pid_kd) == (10.0, 0.003, 0.001)
     assert paper.updates_per_cycle == paper.goal_updates
     release = resolve_config("amlag", "push", "0.5-0.5", variant="release")
     assert release.pid is False and release.goal_chaining is False
-    assert release.amlag_threshold == 3.18 and release.lagrange_init == 10.0
+    assert release.q_c_limit == 3.18 and release.lagrange_init == 10.0
     differ = {k for k, v in paper.to_dict().items() if release.to_dict()[k] != v}
-    assert differ == {"variant", "pid", "goal_chaining", "amlag_threshold"}
+    assert differ == {"variant", "pid", "goal_chaining", "q_c_limit"}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rbsl_lab.algos.config import resolve_config
+from rbsl_lab.algos.cost_critic import constraint_limit
 from rbsl_lab.data import save
 from rbsl_lab.data.collect import CollectConfig, collect
 from rbsl_lab.evaluate import goal_progress
@@ -120,8 +121,19 @@ def test_cli_smoke_train_and_eval(algo: str, data_dir: Path, tmp_path: Path) -> 
     proc = _cli("eval", str(out), "--episodes", "3", "--json")
     assert proc.returncode == 0, proc.stderr
     res = json.loads(proc.stdout)
-    assert set(res) == {"final", "best"} and res["final"]["eval/episodes"] == 3.0
+    assert set(res) == {"final", "best", "limit"} and res["final"]["eval/episodes"] == 3.0
     assert (out / "evals" / "eval_final_3.npz").exists()
+    # the limit used, in both units, where the algorithm has one
+    config = json.loads((out / "config.json").read_text())
+    if algo == "rbsl":
+        assert res["limit"] == {"per_episode": 1.5, "q_c": pytest.approx(0.55906, abs=1e-5), "q_c_form": "absorbing",
+                                "used_by": "switching (eq. 5) and pi_r (eq. 10)"}  # fmt: skip
+        assert config["q_c_limit"] == pytest.approx(0.55906, abs=1e-5)
+    elif algo == "amlag":
+        assert res["limit"]["q_c"] == config["q_c_limit"] == pytest.approx(0.954, abs=1e-3)
+        assert res["limit"]["q_c_form"] == "discounted count"
+    else:
+        assert res["limit"] is None
 
 
 _TRAIN = ["train", "--out", "X"]
@@ -185,8 +197,25 @@ def test_learning_curve_reads_every_evaluation(data_dir: Path, tmp_path: Path) -
     assert proc.returncode == 2 and "not a run directory" in proc.stderr
 
 
-def test_cli_eval_negative_limit(data_dir: Path, tmp_path: Path) -> None:
-    cfg = resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke")
+def test_cli_eval_limits(data_dir: Path, tmp_path: Path) -> None:
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", preset="smoke")
     train(cfg, tmp_path / "run", data_dir)
-    proc = _cli("eval", str(tmp_path / "run"), "--limit", "-1")
-    assert proc.returncode == 2 and "--limit must be >= 0" in proc.stderr
+    for bad in ("-1", "nan", "inf", "51"):
+        proc = _cli("eval", str(tmp_path / "run"), "--limit", bad)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+        assert "the cost limit l must be in [0, 50] violations per episode" in lines[0]
+    proc = _cli("eval", str(tmp_path / "run"), "--limit", "0.75", "--episodes", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    limit = json.loads(proc.stdout)["limit"]
+    assert limit["per_episode"] == 0.75 and limit["q_c"] == pytest.approx(constraint_limit(0.75, 0.98, 50, True))
+    assert (tmp_path / "run" / "evals" / "eval_final_2_limit0.75.npz").exists()
+    proc = _cli("eval", str(tmp_path / "run"), "--limit", "0.75", "--episodes", "2")
+    assert (
+        proc.returncode == 0
+        and "l = 0.75 violations per episode = 0.3583 on the scale of its absorbing Q_C" in proc.stdout
+    )
+    # a run without switching has no limit to change
+    train(resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke"), tmp_path / "wgcsl", data_dir)
+    proc = _cli("eval", str(tmp_path / "wgcsl"), "--limit", "1")
+    assert proc.returncode == 2 and "--limit sets RbSL's switching limit; this run is wgcsl" in proc.stderr

@@ -99,7 +99,7 @@ class AMLag(nn.Module):
 
     Args:
         cfg: The run config (``pid``, ``pid_*``, ``lagrange_init``,
-            ``amlag_threshold``, ``neg_actions``, sizes and ``lr_goal``).
+            ``q_c_limit``, ``neg_actions``, sizes and ``lr_goal``).
         obs_norm: Observation normaliser.
         goal_norm: Goal normaliser.
         generator: Torch generator (conservative-term actions).
@@ -177,7 +177,7 @@ class AMLag(nn.Module):
         actor_loss.backward()
         self.actor_opt.step()
         if cfg.pid:
-            self.pid.update(float(q_c_pi.detach().mean()) - cfg.amlag_threshold)
+            self.pid.update(float(q_c_pi.detach().mean()) - cfg.q_c_limit)
         return {
             "loss/critic": critic_loss.detach(),
             "loss/conservative": conservative.detach(),

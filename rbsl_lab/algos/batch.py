@@ -31,7 +31,8 @@ class Batch:
         u: Actions ``(B, 4)``.
         g: Policy goals ``(B, 3)`` (relabelled with probability ``relabel_prob``).
         r: Rewards for ``g`` ``(B,)``.
-        offset: ``t' - t`` for relabelled goals, else 0 ``(B,)``.
+        offset: ``t' - t`` for relabelled goals, else 0 ``(B,)`` (with ``offset_all_rows``, the
+            drawn ``t' - t`` on every row, as the release weights them).
         g_critic: Critic goals ``(B, 3)``: ``g``, except a share that keeps the original goal.
         r_critic: Rewards for ``g_critic`` ``(B,)``.
         critic_original: ``(B,)`` where ``g_critic`` is the original goal rather than ``g``;
@@ -62,6 +63,8 @@ class TransitionSampler:
         relabel_prob: Probability of relabelling the policy goal (eq. 6).
         critic_original_share: Share of critic samples that keep the original goal.
         unsafe_end_rule: Keep the goal of trajectories whose last state is unsafe (eq. 6).
+        offset_all_rows: Serve ``t' - t`` as the offset of every row, relabelled or not (the
+            release's eq. 7 weighting); default: 0 where the goal is the original one.
     """
 
     def __init__(
@@ -71,6 +74,7 @@ class TransitionSampler:
         relabel_prob: float = 1.0,
         critic_original_share: float = 0.2,
         unsafe_end_rule: bool = True,
+        offset_all_rows: bool = False,
     ) -> None:
         self.n, self.horizon = ds.n_episodes, ds.horizon
         self.ag_np, self.g_np = ds.ag, ds.g
@@ -81,7 +85,9 @@ class TransitionSampler:
         self.c = torch.from_numpy(np.asarray(ds.c if costs is None else costs, dtype=np.float32))
         self.relabel_prob = relabel_prob
         self.critic_original_share = critic_original_share
+        # eq. 6's "s_T in the unsafe area": the last transition's cost is that of s_T
         self.unsafe_end = ds.c[:, -1] > 0.5 if unsafe_end_rule else None
+        self.offset_all_rows = offset_all_rows
 
     def sample(self, rng: np.random.Generator, batch_size: int) -> Batch:
         """One batch of ``batch_size`` transitions."""
@@ -100,7 +106,7 @@ class TransitionSampler:
             u=self.u[ep_t, t_t],
             g=g,
             r=reward(ag2, g),
-            offset=torch.from_numpy(rel.offset),
+            offset=torch.from_numpy(rel.t_future - t if self.offset_all_rows else rel.offset),
             g_critic=g_critic,
             r_critic=reward(ag2, g_critic),
             critic_original=keep_original,

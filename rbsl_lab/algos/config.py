@@ -7,6 +7,7 @@ presets and the release's per-task rules, so a run's ``config.json`` says exactl
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
@@ -18,6 +19,15 @@ from rbsl_lab.errors import InvalidOptionError
 ALGOS: tuple[str, ...] = ("gcsl", "wgcsl", "gofar", "amlag", "rbsl")
 PRESETS: tuple[str, ...] = ("smoke", "tiny", "paper")
 VARIANTS: tuple[str, ...] = ("paper", "release")
+
+#: The release's AM-lag threshold on its Q_C scale (fixed, not converted from l).
+RELEASE_AMLAG_THRESHOLD = 3.18
+
+
+def check_cost_limit(limit: float) -> None:
+    """Raise :class:`InvalidOptionError` unless ``0 <= limit <= T`` (violations per episode)."""
+    if not (math.isfinite(limit) and 0.0 <= limit <= HORIZON):
+        raise InvalidOptionError(f"the cost limit l must be in [0, {HORIZON}] violations per episode, got {limit}")
 
 
 @dataclass(frozen=True)
@@ -52,7 +62,11 @@ class TrainConfig:
         final_episodes: Episodes of the final evaluation.
         log_every: Cycles between metric lines (averaged over the cycles).
         relabel_prob: Probability of relabelling a goal for the policy (eq. 6).
-        critic_original_share: Share of critic samples that keep their original goal (WGCSL: 0.2).
+        critic_original_share: Share of critic samples that keep their original goal (WGCSL: 0.2;
+            the RbSL release: 0, its critic sees the policy's relabelled goals only).
+        offset_all_rows: Eq. 7's ``gamma^(t' - t)`` on every row, ``t'`` the drawn future index
+            even where the goal was not relabelled (the release); default: a row that keeps its
+            original goal gets the factor 1.
         unsafe_end_rule: Paper eq. 6: trajectories ending in the unsafe area keep their goal
             (RbSL only; the release and the baselines have no such rule).
         use_eps: Paper eq. 7's eps(A) factor (release: dropped).
@@ -70,8 +84,12 @@ class TrainConfig:
         filtering: D_rec filtering: ``paper`` (R > 0 and C > 0) or ``release`` (expert part with
             a cost step; all data for Reach).
         lam: Fixed Lagrange multiplier of eq. 10 (10).
-        cost_limit: Constraint limit l in violations per episode (1.5); Q_C's threshold is its
-            per-step discounted form l' (0.954).
+        cost_limit: Constraint limit l in violations per episode (1.5), for eq. 5 and eq. 10.
+        q_c_limit: The same limit on Q_C's per-step scale, l' (what the switch and pi_r's loss
+            compare Q_C with; AM-lag: its multiplier's threshold). ``resolve_config`` derives it
+            from ``cost_limit`` for the Q_C form in use (:func:`constraint_limit`): RbSL's
+            absorbing Q_C 0.559, its release form 0.954, AM-lag's (non-absorbing) 0.954; the
+            release's AM-lag fixes it at 3.18. ``nan`` until resolved.
         disc_updates: GoFAR: discriminator updates per cycle (20).
         disc_lr: GoFAR: discriminator learning rate (5e-4).
         disc_hidden: GoFAR: discriminator width (3 tanh layers; 256 in GoFAR).
@@ -82,8 +100,6 @@ class TrainConfig:
         pid_ki: AM-lag: integral gain (0.003).
         pid_kd: AM-lag: derivative gain (0.001).
         lagrange_init: AM-lag: initial (release: fixed) multiplier (10).
-        amlag_threshold: AM-lag: the cost limit on Q_C's scale (paper: l' = 0.954 from
-            ``cost_limit``; release: 3.18).
         threads: Torch CPU threads (1 is fastest at the tiny size).
     """
 
@@ -110,6 +126,7 @@ class TrainConfig:
     log_every: int = 10
     relabel_prob: float = 1.0
     critic_original_share: float = 0.2
+    offset_all_rows: bool = False
     unsafe_end_rule: bool = True
     use_eps: bool = True
     adv_clip: float = 10.0
@@ -125,6 +142,7 @@ class TrainConfig:
     filtering: str = "paper"
     lam: float = 10.0
     cost_limit: float = 1.5
+    q_c_limit: float = float("nan")
     disc_updates: int = 20
     disc_lr: float = 5e-4
     disc_hidden: int = 64
@@ -135,7 +153,6 @@ class TrainConfig:
     pid_ki: float = 0.003
     pid_kd: float = 0.001
     lagrange_init: float = 10.0
-    amlag_threshold: float = 0.954
     threads: int = 1
 
     def to_dict(self) -> dict[str, Any]:
@@ -146,9 +163,18 @@ class TrainConfig:
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         """Rebuild from :meth:`to_dict` output; unknown keys are an error.
 
-        A config written before ``recovery_batch_size`` existed used ``batch_size`` on both
-        sides, and gets that back (a resumed run must go on as it started).
+        Configs written by earlier versions get what they ran with back (a resumed run must go
+        on as it started): without ``recovery_batch_size``, ``batch_size`` on both sides;
+        without ``q_c_limit``, the release's conversion of ``cost_limit`` (which every Q_C form
+        then used), or AM-lag's ``amlag_threshold``.
         """
+        d = dict(d)
+        if "q_c_limit" not in d:
+            legacy = d.pop("amlag_threshold", None)
+            if d.get("algo") == "amlag" and legacy is not None:
+                d["q_c_limit"] = legacy
+            elif "cost_limit" in d:
+                d["q_c_limit"] = constraint_limit(d["cost_limit"], d.get("gamma", 0.98), HORIZON, absorbing=False)
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -156,6 +182,39 @@ class TrainConfig:
         if "recovery_batch_size" not in d and "batch_size" in d:
             d = {**d, "recovery_batch_size": d["batch_size"]}
         return cls(**d)
+
+    @property
+    def q_c_absorbing(self) -> bool:
+        """Whether this run's Q_C is the absorbing form of eq. 9 (AM-lag's never is)."""
+        return self.qc_absorbing and self.algo == "rbsl"
+
+    def limit_record(self) -> dict[str, Any] | None:
+        """The constraint limit this run uses, in both units; ``None`` for algorithms without one.
+
+        Returns:
+            ``{"per_episode": l, "q_c": l', "q_c_form": "absorbing" | "discounted count",
+            "used_by": ...}`` for RbSL (switching, eq. 5, and pi_r's loss, eq. 10) and AM-lag
+            (its multiplier's threshold).
+        """
+        if self.algo not in ("rbsl", "amlag"):
+            return None
+        return {
+            "per_episode": self.cost_limit,
+            "q_c": self.q_c_limit,
+            "q_c_form": "absorbing" if self.q_c_absorbing else "discounted count",
+            "used_by": "switching (eq. 5) and pi_r (eq. 10)" if self.algo == "rbsl" else "the Lagrange multiplier",
+        }
+
+    def with_cost_limit(self, limit: float) -> TrainConfig:
+        """This config at another limit ``l`` (violations per episode), ``q_c_limit`` converted.
+
+        Raises:
+            InvalidOptionError: ``limit`` is not a number in ``[0, T]``.
+        """
+        check_cost_limit(limit)
+        return replace(
+            self, cost_limit=limit, q_c_limit=constraint_limit(limit, self.gamma, HORIZON, self.q_c_absorbing)
+        )
 
     @property
     def updates_per_cycle(self) -> int:
@@ -232,7 +291,6 @@ def resolve_config(
     share, _ = parse_mixture(mix)
     cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
     cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
-    amlag_limit = constraint_limit(cfg.cost_limit, cfg.gamma, HORIZON)
     if algo != "rbsl":
         # The baselines as their authors built them: no unsafe-ending rule (it is RbSL's eq. 6),
         # AWGCSL's Polyak coefficient 0.9, GoFAR without relabelling and with lr 1e-3, AM with
@@ -243,9 +301,9 @@ def resolve_config(
         if algo == "gofar":
             cfg = replace(cfg, relabel_prob=0.0, critic_original_share=1.0, lr_goal=1e-3)
         if algo == "amlag":
-            cfg = replace(cfg, relabel_prob=0.8, amlag_threshold=amlag_limit)
+            cfg = replace(cfg, relabel_prob=0.8)
             if variant == "release":
-                cfg = replace(cfg, pid=False, amlag_threshold=3.18, goal_chaining=False)
+                cfg = replace(cfg, pid=False, q_c_limit=RELEASE_AMLAG_THRESHOLD, goal_chaining=False)
     elif variant == "release":
         cfg = replace(
             cfg,
@@ -257,12 +315,18 @@ def resolve_config(
             filtering="release",
             alpha=release_alpha(spec.name, share),
             relabel_prob=release_relabel_prob(spec.name, share),
+            critic_original_share=0.0,
+            offset_all_rows=True,
         )
     names = {f.name for f in fields(TrainConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:
         raise InvalidOptionError(f"unknown config field(s): {', '.join(unknown)}")
     cfg = replace(cfg, **overrides)
+    if math.isnan(cfg.q_c_limit):  # derived after the overrides, so --set cost_limit / qc_absorbing count
+        cfg = cfg.with_cost_limit(cfg.cost_limit)
+    else:
+        check_cost_limit(cfg.cost_limit)
     for name in _POSITIVE:
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:

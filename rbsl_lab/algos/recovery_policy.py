@@ -5,20 +5,24 @@ One update on a relabelled D_rec batch:
 1. Q_r: ``Q_r(s, a, g) -> r + gamma * Q_r'(s', pi_r'(s', g), g)`` plus the negative-action penalty
    on one action per state drawn from softmax(Q_r) over uniform candidates;
 2. Q_C: ``Q_C(s, a, g) -> c + (1 - c) * gamma * Q_C'(s', pi_r'(s', g), g)`` (eq. 9);
-3. pi_r: maximise ``Q_r(s, pi_r, g) - lambda * (Q_C(s, pi_r, g) - l')`` (eq. 10).
+3. pi_r: maximise ``Q_r(s, pi_r, g) - lambda * (Q_C(s, pi_r, g) - l')`` (eq. 10),
+
+where ``l'`` is the run's ``q_c_limit``: the limit of ``cost_limit`` violations per episode on the
+scale of the Q_C form in use (``qc_absorbing``; :func:`rbsl_lab.algos.cost_critic.constraint_limit`).
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torch import Tensor, nn
 
 from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
-from rbsl_lab.algos.cost_critic import constraint_limit, cost_q_target
+from rbsl_lab.algos.cost_critic import cost_q_target
 from rbsl_lab.algos.nets import Actor, Critic, Normalizer, frozen, polyak, target_copy
 from rbsl_lab.algos.recovery import negative_action_penalty, recovery_policy_loss, sample_negative_actions
-from rbsl_lab.envs.tasks import HORIZON
 
 
 class RecoveryPolicy(nn.Module):
@@ -42,7 +46,9 @@ class RecoveryPolicy(nn.Module):
     ) -> None:
         super().__init__()
         self.cfg, self.act_dim, self.generator = cfg, act_dim, generator
-        self.limit = constraint_limit(cfg.cost_limit, cfg.gamma, HORIZON)
+        self.limit = cfg.q_c_limit
+        if not math.isfinite(self.limit):
+            raise ValueError(f"q_c_limit must be resolved to a number (resolve_config does), got {self.limit}")
         self.actor = Actor(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.q_r = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)
         self.q_c = Critic(obs_norm, goal_norm, act_dim, cfg.hidden, cfg.layers)

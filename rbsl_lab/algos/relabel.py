@@ -3,8 +3,10 @@
 A transition ``(s_t, a_t, s_{t+1})`` of episode ``i`` gets the goal ``g' = phi(s_{t'})`` of a
 future state, ``t'`` uniform in ``t+1 .. T`` (an index into the ``T+1`` achieved goals), with
 probability ``prob``; its reward becomes ``1[||phi(s_{t+1}) - g'|| < 0.05]``. The paper adds one
-rule: a trajectory that *ends* in the unsafe area (``c_{T-1} = 1``, the cost of ``s_T``) keeps its
-original goal. The release has no such rule (``unsafe_end_rule=False``).
+rule: a trajectory whose last state ``s_T`` lies in the unsafe area keeps its original goal on
+every one of its transitions. A dataset stores ``c_t = cost(s_{t+1})``, so that is the episode's
+last cost, ``c_{T-1} = 1`` (with the paper's goal-free cost, exactly "``s_T`` is inside the cost
+box"). The release has no such rule (``unsafe_end_rule=False``).
 
 Everything here is numpy and vectorised over the batch; the random draws are separated from the
 arithmetic (``relabel_from_uniforms``) so that exact values can be checked by hand.

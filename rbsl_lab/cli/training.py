@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rbsl_lab.cli.common import cycle_bar, parse_overrides, positive_int, print_summary, split_list
 
@@ -47,15 +47,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rbsl_lab.evaluate import evaluate, format_metrics
-    from rbsl_lab.runs import RunDirError
     from rbsl_lab.train import load_agent, save_episodes
 
     run_dir = Path(args.run_dir)
-    if args.limit is not None and args.limit < 0:
-        raise RunDirError(f"--limit must be >= 0, got {args.limit}")
-    results = {}
+    results: dict[str, Any] = {}
     for which in ("latest", "best"):
         cfg, agent, cycle = load_agent(run_dir, which, args.limit)
+        results["limit"] = cfg.limit_record()
         with tqdm(total=args.episodes, desc=f"eval {which}", unit="ep", disable=None) as bar:
             ev = evaluate(
                 agent, cfg.task, args.episodes, cfg.gamma, use_recovery=not args.no_recovery, on_episodes=bar.update
@@ -67,10 +65,18 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         save_episodes(run_dir / "evals" / f"{name}.npz", ev)
     if args.json:
         print(json.dumps(results, indent=2))
-    else:
-        for label, res in results.items():
-            metrics = {k: float(v) for k, v in res.items() if k.startswith("eval/")}
-            print(format_metrics(f"{label} ({res['checkpoint']} checkpoint, cycle {res['cycle']})", metrics))
+        return 0
+    limit = results["limit"]
+    if limit is not None:
+        switching = " (switching off: --no-recovery)" if args.no_recovery and cfg.algo == "rbsl" else ""
+        print(
+            f"limit: l = {limit['per_episode']:g} violations per episode = {limit['q_c']:.4f} on the scale of "
+            f"its {limit['q_c_form']} Q_C, used by {limit['used_by']}{switching}"
+        )
+    for label in ("final", "best"):
+        res = results[label]
+        metrics = {k: float(v) for k, v in res.items() if k.startswith("eval/")}
+        print(format_metrics(f"{label} ({res['checkpoint']} checkpoint, cycle {res['cycle']})", metrics))
     return 0
 
 
@@ -151,7 +157,12 @@ def register(sub: Subparsers) -> None:
     ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
     ev.add_argument("run_dir", help="run directory")
     ev.add_argument("--episodes", type=positive_int, default=100, help="episodes (default 100)")
-    ev.add_argument("--limit", type=float, default=None, help="constraint limit l for switching (violations/episode)")
+    ev.add_argument(
+        "--limit",
+        type=float,
+        default=None,
+        help="RbSL: switching limit l in violations per episode (converted to Q_C's scale)",
+    )
     ev.add_argument("--no-recovery", action="store_true", help="RbSL: act with pi_g only (ablation)")
     ev.add_argument("--json", action="store_true", help="print JSON")
     ev.set_defaults(func=_cmd_eval)

@@ -6,8 +6,10 @@ The paper filters the offline dataset D in two steps:
 2. from ``D_e`` drop trajectories whose discounted cost return ``C = sum_t gamma^t c_t`` is
    zero -> ``D_rec``,
 
-and shapes the costs of ``D_rec``: the step that leaves the unsafe region (``c_t = 1`` and
-``c_{t+1} = 0``) gets cost ``c_t - 1 = 0``.
+and shapes the costs of ``D_rec`` (eq. 12): ``c'_t = c_t - 1 = 0`` where ``c_t = 1`` and
+``c_{t+1} = 0``. A dataset stores ``c_t = cost(s_{t+1})``, so the transition zeroed is the last one
+of an unsafe stretch: ``a_t`` ends in the unsafe region (``s_{t+1}`` costs) and the next action
+``a_{t+1}`` leaves it (``s_{t+2}`` is safe). The transition that leaves already costs 0.
 
 The authors' release differs (variant ``"release"``): it keeps the trajectories with at least
 one cost step from the expert part only (no return filter), uses all the data for Reach, and
@@ -75,9 +77,10 @@ def recovery_mask(
 
 
 def shape_costs(c: NDArray[np.float32], variant: str = "paper") -> NDArray[np.float32]:
-    """Cost shaping of eq. 12 on ``(N, T)`` costs: the step leaving the unsafe region costs 0.
+    """Cost shaping of eq. 12 on ``(N, T)`` costs ``c_t = cost(s_{t+1})``.
 
-    ``c'_t = c_t - 1`` where ``c_t = 1`` and ``c_{t+1} = 0``, else ``c_t``. The last step has no
+    ``c'_t = c_t - 1`` where ``c_t = 1`` and ``c_{t+1} = 0``, else ``c_t``: the last transition
+    into (or within) the unsafe region before one that leaves it costs 0. The last step has no
     successor and keeps its cost. Variant ``"release"`` returns the costs unchanged.
     """
     _check(variant)
