@@ -80,6 +80,7 @@ class Cell:
         cost_mean: Mean cost return.
         cost_std: Its std over seeds.
         recovery_frac: Mean share of steps where the recovery policy acted.
+        progress_mean: Mean ``eval/goal_progress`` (``nan`` for runs that predate it).
     """
 
     task: str
@@ -92,6 +93,7 @@ class Cell:
     cost_mean: float
     cost_std: float
     recovery_frac: float
+    progress_mean: float = float("nan")
 
 
 def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
@@ -105,6 +107,7 @@ def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
         s = np.array([m["eval/success"] for m in metrics])
         c = np.array([m["eval/cost_return"] for m in metrics])
         rec = np.array([m["eval/recovery_frac"] for m in metrics])
+        progress = np.array([m.get("eval/goal_progress", np.nan) for m in metrics])
         cells.append(
             Cell(
                 task,
@@ -117,6 +120,7 @@ def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
                 float(c.mean()),
                 float(c.std()),
                 float(rec.mean()),
+                float(progress.mean()),
             )
         )
     return cells
@@ -127,7 +131,7 @@ def format_table(cells: list[Cell], which: str = "final") -> str:
     paper = paper_table()
     head = (
         f"{'task':<22}{'mix':<9}{'algo':<7}{'variant':<9}{'seeds':>6}"
-        f"{'success':>16}{'cost return':>16}{'recovery':>10}   {'paper success':>13}{'paper cost':>16}"
+        f"{'success':>16}{'cost return':>16}{'recovery':>10}{'progress':>10}   {'paper success':>13}{'paper cost':>16}"
     )
     lines = [
         f"{which} evaluation" + (" (best periodic: optimistic, as the release reports)" if which == "best" else ""),
@@ -139,7 +143,7 @@ def format_table(cells: list[Cell], which: str = "final") -> str:
         lines.append(
             f"{TASK_TITLES[c.task]:<22}{c.mix:<9}{c.algo:<7}{c.variant:<9}{len(c.seeds):>6}"
             f"{c.success_mean:>9.3f} +-{c.success_std:.3f}{c.cost_mean:>9.2f} +-{c.cost_std:.2f}"
-            f"{c.recovery_frac:>10.3f}   {ps}"
+            f"{c.recovery_frac:>10.3f}{c.progress_mean:>10.3f}   {ps}"
         )
     return "\n".join(lines)
 

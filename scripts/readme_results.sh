@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Regenerate every number of the README's "Results" section (two runs at a time on 2 cores).
-#   bash scripts/readme_results.sh [ROOT] [reach|push|all]     (default: runs/readme all)
+#   bash scripts/readme_results.sh [ROOT] [reach|push_tiny|push|all]     (default: runs/readme all)
 # reach: ReachObstacle 0.1-0.9 at the tiny preset, the five algorithms and two RbSL variants,
 #        3 seeds (~15 min).
+# push_tiny: PushObstacle 0.5-0.5 (five algorithms) and 1-0 (GCSL, WGCSL, RbSL) at the tiny
+#        preset, 3 seeds (~15 min).
 # push:  PushObstacle 1-0 at a larger budget (3 x 256, 10,000 goal-side updates, lr 1e-3) on
 #        2,000 expert episodes, RbSL and WGCSL, 3 seeds, then RbSL's final checkpoints
 #        re-evaluated with pi_g alone and at several limits (~40 min).
@@ -19,6 +21,12 @@ if [ "$part" = reach ] || [ "$part" = all ]; then
   $lab sweep --algos rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --set filtering=release --out "$root/reach_filtering"
   $lab sweep --algos rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --variant release --out "$root/reach_release"
   for d in reach reach_filtering reach_release; do $lab table "$root/$d"; done
+fi
+
+if [ "$part" = push_tiny ] || [ "$part" = all ]; then
+  $lab sweep --algos gcsl,wgcsl,gofar,amlag,rbsl --tasks push --mixes 0.5-0.5 --seeds $seeds --out "$root/push_tiny"
+  $lab sweep --algos gcsl,wgcsl,rbsl --tasks push --mixes 1-0 --seeds $seeds --out "$root/push_tiny"
+  $lab table "$root/push_tiny"
 fi
 
 if [ "$part" = push ] || [ "$part" = all ]; then
