@@ -1,0 +1,77 @@
+"""Pictures of stored episodes as files: standalone HTML, a GIF or a PNG strip; and in notebooks.
+
+``render_file(episodes, out)`` picks the format from the suffix (``.html``, ``.gif``, ``.png``),
+refuses to overwrite an existing file unless ``force``, and writes atomically (temp + rename).
+:func:`show` returns an object a notebook displays inline (no server, works on remote kernels);
+:func:`rbsl_lab.viz.live.serve` is the live meshcat server, only when asked for.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rbsl_lab.errors import RbslError
+from rbsl_lab.viz.animation import Animation, animate
+from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
+from rbsl_lab.viz.commands import animation_commands
+from rbsl_lab.viz.episodes import Episode
+from rbsl_lab.viz.html import NotebookView, standalone_html
+
+#: Output formats by suffix.
+FORMATS: tuple[str, ...] = (".html", ".gif", ".png")
+
+
+class OutputError(RbslError, ValueError):
+    """An output path that cannot be written as asked (unknown format, exists without force)."""
+
+
+def page(animation: Animation, camera: Camera = FETCH_CAMERA, title: str | None = None) -> str:
+    """The standalone HTML of an animation (see :mod:`rbsl_lab.viz.html`)."""
+    name = title or f"rbsl_lab: {animation.task}, {len(animation.episodes)} episode(s)"
+    return standalone_html(animation_commands(animation, camera), animation, camera, name)
+
+
+def show(episodes: list[Episode], height: int = 480, camera: Camera = FETCH_CAMERA) -> NotebookView:
+    """Episodes as an inline 3-D view for a notebook (an ``<iframe srcdoc>``: no server, no port)."""
+    return NotebookView(page(animate(episodes), camera), height)
+
+
+def check_output(out: Path, force: bool) -> str:
+    """The format of ``out`` (its suffix); refuses unknown formats and existing files without ``force``."""
+    suffix = out.suffix.lower()
+    if suffix not in FORMATS:
+        raise OutputError(f"{out}: unknown output format {out.suffix or '(none)'!r}; valid: {', '.join(FORMATS)}")
+    if out.exists() and not force:
+        raise OutputError(f"{out}: already exists (use --force to overwrite)")
+    if out.exists() and out.is_dir():
+        raise OutputError(f"{out}: is a directory")
+    return suffix
+
+
+def _atomic_write(out: Path, data: bytes) -> None:
+    from rbsl_lab.runs import atomic_write_bytes
+
+    atomic_write_bytes(out, data)
+
+
+def render_file(episodes: list[Episode], out: Path, force: bool = False, camera: Camera = FETCH_CAMERA) -> Path:
+    """Write episodes to ``out``: ``.html`` (3-D, animated), ``.gif`` (MuJoCo frames) or ``.png`` (a strip).
+
+    Args:
+        episodes: Episodes of one task, shown in sequence.
+        out: The output file; its suffix picks the format.
+        force: Overwrite an existing file.
+        camera: The view.
+
+    Returns:
+        ``out``.
+    """
+    suffix = check_output(out, force)
+    if suffix == ".html":
+        _atomic_write(out, page(animate(episodes), camera).encode("utf-8"))
+    else:
+        from rbsl_lab.viz.frames import gif_bytes, strip_png_bytes
+
+        data = gif_bytes(episodes, camera) if suffix == ".gif" else strip_png_bytes(episodes, camera)
+        _atomic_write(out, data)
+    return out

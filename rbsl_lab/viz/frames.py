@@ -1,0 +1,145 @@
+"""Stored episodes through MuJoCo's own renderer: frames, a GIF and a PNG strip (for slides).
+
+Each frame is the stored ``qpos`` of one step, with the episode's goal and obstacle placed in
+the model, rendered offscreen (``MUJOCO_GL=egl``) from :data:`~rbsl_lab.viz.camera.FETCH_CAMERA`.
+The tested point's path so far is drawn into the scene as capsules coloured like the 3-D view's
+(:func:`~rbsl_lab.viz.animation.step_colours`), and the label is written along the bottom.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Iterator
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from rbsl_lab.viz.animation import HOLD_SECONDS, step_colours
+from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
+from rbsl_lab.viz.episodes import Episode, apply_layout, layout_ids, task_dt, task_model
+
+#: Width of the drawn path, metres.
+PATH_WIDTH = 0.006
+
+
+def _free_camera(camera: Camera) -> mujoco.MjvCamera:
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = camera.lookat
+    cam.distance = camera.distance
+    cam.azimuth = camera.azimuth
+    cam.elevation = camera.elevation
+    return cam
+
+
+def _add_path(scene: mujoco.MjvScene, points: NDArray[np.float64], colours: NDArray[np.float64]) -> None:
+    for t in range(len(points) - 1):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        if np.linalg.norm(points[t + 1] - points[t]) < 1e-6:
+            continue
+        geom = scene.geoms[scene.ngeom]
+        rgba = np.array([*colours[t], 1.0], dtype=np.float32)
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9), rgba)
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, PATH_WIDTH, points[t], points[t + 1])
+        scene.ngeom += 1
+
+
+def episode_frames(
+    episodes: list[Episode],
+    camera: Camera = FETCH_CAMERA,
+    width: int = 480,
+    height: int = 480,
+    steps: dict[int, set[int]] | None = None,
+) -> Iterator[tuple[int, int, NDArray[np.uint8]]]:
+    """Render the stored states of the episodes.
+
+    Args:
+        episodes: Episodes of one task.
+        camera: The view.
+        width: Frame width in pixels.
+        height: Frame height in pixels.
+        steps: Per episode number, the steps to render (default: all, ``0 .. T``).
+
+    Yields:
+        ``(episode number, step, frame (height, width, 3) uint8)`` for steps ``0 .. T``.
+    """
+    model = task_model(episodes[0].task)
+    model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+    model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+    ids = layout_ids(model)
+    data = mujoco.MjData(model)
+    cam = _free_camera(camera)
+    renderer = mujoco.Renderer(model, height=height, width=width)
+    try:
+        for k, ep in enumerate(episodes):
+            apply_layout(model, data, ids, ep.obstacle, ep.goal)
+            colours = step_colours(ep)
+            for t in range(ep.qpos.shape[0]):
+                if steps is not None and t not in steps.get(k, set()):
+                    continue
+                data.qpos[:] = ep.qpos[t]
+                mujoco.mj_forward(model, data)
+                renderer.update_scene(data, camera=cam)
+                _add_path(renderer.scene, ep.point[: t + 1], colours[:t])
+                yield k, t, renderer.render().copy()
+    finally:
+        renderer.close()
+
+
+def _labelled(frame: NDArray[np.uint8], text: str) -> object:
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(frame)
+    draw = ImageDraw.Draw(img)
+    h = 18
+    draw.rectangle([0, img.height - h, img.width, img.height], fill=(255, 255, 255))
+    draw.text((4, img.height - h + 3), text, fill=(0, 0, 0))
+    return img
+
+
+def _step_text(ep: Episode, t: int) -> str:
+    parts = [f"episode {ep.index}", f"step {t}/{ep.steps}"]
+    if t < ep.steps:
+        if ep.recovery is not None:
+            parts.append("pi_r acts" if ep.recovery[t] else "pi_g acts")
+        if ep.cost[t] > 0.5:
+            parts.append("cost 1")
+    parts.append("success" if ep.success else "failure")
+    return "  |  ".join(parts)
+
+
+def gif_bytes(episodes: list[Episode], camera: Camera = FETCH_CAMERA, size: int = 480) -> bytes:
+    """An animated GIF of the episodes: one frame per step at the env's ``dt``, each end held."""
+    dt_ms = round(task_dt(episodes[0].task) * 1000)
+    hold_ms = round(HOLD_SECONDS * 1000)
+    images, durations = [], []
+    for k, t, frame in episode_frames(episodes, camera, size, size):
+        images.append(_labelled(frame, _step_text(episodes[k], t)))
+        durations.append(hold_ms if t == episodes[k].steps else dt_ms)
+    buf = io.BytesIO()
+    first = images[0]
+    first.save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)  # type: ignore[attr-defined]
+    return buf.getvalue()
+
+
+def strip_png_bytes(episodes: list[Episode], camera: Camera = FETCH_CAMERA, size: int = 320, shots: int = 6) -> bytes:
+    """A PNG with one row per episode of ``shots`` evenly spaced steps (the last one included)."""
+    from PIL import Image
+
+    rows: dict[int, list[object]] = {}
+    wanted = {k: set(np.linspace(0, ep.steps, shots).round().astype(int).tolist()) for k, ep in enumerate(episodes)}
+    for k, t, frame in episode_frames(episodes, camera, size, size, steps=wanted):
+        rows.setdefault(k, []).append(_labelled(frame, _step_text(episodes[k], t)))
+    width = max(len(r) for r in rows.values()) * size
+    sheet = Image.new("RGB", (width, size * len(rows)), (255, 255, 255))
+    for k, row in rows.items():
+        for j, img in enumerate(row):
+            sheet.paste(img, (j * size, k * size))  # type: ignore[arg-type]
+    buf = io.BytesIO()
+    sheet.save(buf, format="PNG")
+    return buf.getvalue()
