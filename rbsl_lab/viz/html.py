@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import base64
 import html as html_lib
+import importlib.util
 import json
-from importlib import resources
+from pathlib import Path
 from typing import Any
 
 from rbsl_lab.viz.animation import Animation
@@ -25,8 +26,15 @@ from rbsl_lab.viz.commands import Command, pack, threejs_point
 
 
 def viewer_js() -> str:
-    """Meshcat's bundled viewer script (read from the installed meshcat package)."""
-    return resources.files("meshcat").joinpath("viewer/dist/main.min.js").read_text(encoding="utf-8")
+    """The bundled meshcat viewer script, read from the installed package without importing it.
+
+    (Importing meshcat loads its zmq/tornado server module; the page needs only this file.)
+    """
+    spec = importlib.util.find_spec("meshcat")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("meshcat is not installed (pip install meshcat==0.3.2)")
+    root = Path(next(iter(spec.submodule_search_locations)))
+    return (root / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
 
 
 def timeline(animation: Animation) -> dict[str, Any]:
