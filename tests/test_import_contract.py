@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-HEAVY = ("textual", "meshcat", "ipywidgets", "mujoco", "torch")
+HEAVY = ("textual", "meshcat", "ipywidgets", "mujoco", "torch", "plotly", "kaleido", "rbsl_lab.viz")
 
 
 def run_python(code: str) -> subprocess.CompletedProcess[str]:
@@ -46,3 +46,16 @@ def test_making_an_env_prints_nothing() -> None:
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     assert proc.stdout == ""
+
+
+def test_the_command_line_loads_no_viewer_until_a_viz_command_runs() -> None:
+    """``rbsl-lab --help`` and every other command stay clear of meshcat, plotly and rbsl_lab.viz."""
+    code = (
+        "import sys, json\n"
+        "from rbsl_lab.cli import build_parser\n"
+        "build_parser().format_help()\n"
+        "print(json.dumps(sorted(m for m in ('meshcat', 'plotly', 'kaleido', 'rbsl_lab.viz') if m in sys.modules)))\n"
+    )
+    proc = run_python(code)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout) == []

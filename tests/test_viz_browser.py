@@ -59,7 +59,7 @@ def project(point: np.ndarray) -> tuple[int, int]:
     d = np.asarray(point) - eye
     tan = np.tan(np.radians(FETCH_CAMERA.fovy) / 2)
     x, y = (d @ r) / ((d @ f) * tan * W / H), (d @ u) / ((d @ f) * tan)
-    return int(round((x + 1) / 2 * W)), int(round((1 - y) / 2 * H))
+    return round((x + 1) / 2 * W), round((1 - y) / 2 * H)
 
 
 def near(img: np.ndarray, px: tuple[int, int], radius: int = 6) -> np.ndarray:

@@ -245,3 +245,21 @@ def test_gif_has_one_frame_per_step_at_the_env_dt(run_dir: Path) -> None:
         img.seek(i)
         durations.append(img.info["duration"])
     assert durations[:50] == [40] * 50 and durations[50] == 600  # each episode's end held
+
+
+@pytest.mark.filterwarnings("ignore:zmq.eventloop.ioloop is deprecated:DeprecationWarning")
+def test_live_server_binds_localhost_and_ends_by_pid(run_dir: Path) -> None:
+    import urllib.request
+
+    from rbsl_lab.viz.camera import FETCH_CAMERA
+    from rbsl_lab.viz.commands import animation_commands
+    from rbsl_lab.viz.live import serve
+
+    viewer = serve(animation_commands(animate(run_episodes(run_dir, "final", [0])), FETCH_CAMERA))
+    try:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(viewer.url, timeout=10) as response:
+            assert response.status == 200 and b"MeshCat" in response.read()
+    finally:
+        viewer.close()
+    assert viewer.process.returncode is not None
