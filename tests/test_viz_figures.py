@@ -160,9 +160,10 @@ def test_q_c_map_sweeps_the_tested_point_around_the_obstacle(one_torch_thread: N
     fig = figures.q_c_map(grid, "push")
     contour = next(t for t in fig.data if t.type == "contour")
     assert contour.contours.start == contour.contours.end == agent.recovery.limit
-    (box,) = fig.layout.shapes
+    box, obstacle = fig.layout.shapes
     half = 0.09 + 0.025 + 0.05  # the paper's cost box on x
     assert (box.x0, box.x1) == pytest.approx((obs[25] - half, obs[25] + half))
+    assert (obstacle.x0, obstacle.x1) == pytest.approx((obs[25] - 0.09, obs[25] + 0.09))
 
 
 def test_switching_timeline_shows_the_stored_steps() -> None:

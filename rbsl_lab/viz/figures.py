@@ -130,6 +130,7 @@ def learning_curves(stats: list[CurveStats], title: str = "") -> go.Figure:
                 go.Scatter(
                     x=np.concatenate([x, x[::-1]]),
                     y=np.concatenate([m + sd, (m - sd)[::-1]]),
+                    mode="lines",
                     fill="toself",
                     fillcolor=_rgba(colour, 0.18),
                     line={"width": 0},
@@ -181,6 +182,7 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
     reference = paper_table() if paper else {}
     shown: set[str] = set()
     for col, task in enumerate(tasks, start=1):
+        several_mixes = len({c.mix for c in cells if c.task == task}) > 1
         for c in (c for c in cells if c.task == task):
             colour = ALGO_COLOURS.get(c.algo, "#444444")
             label = c.algo if c.variant == "paper" else f"{c.algo} ({c.variant})"
@@ -190,7 +192,7 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
                     y=[c.success_mean],
                     error_x={"type": "data", "array": [c.cost_std]},
                     error_y={"type": "data", "array": [c.success_std]},
-                    mode="markers+text",
+                    mode="markers+text" if several_mixes else "markers",
                     text=[c.mix],
                     textposition="top center",
                     marker={"color": colour, "size": 11},
@@ -214,7 +216,7 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
                         y=[ref.success],
                         mode="markers",
                         marker={"color": colour, "size": 11, "symbol": "circle-open"},
-                        name="paper (open)",
+                        name="paper's Table I (open)",
                         legendgroup="paper",
                         showlegend="paper" not in shown,
                         hovertemplate=f"paper {label} {c.mix}<br>success %{{y:.3f}}<br>cost %{{x:.2f}}<extra></extra>",
@@ -225,8 +227,12 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
                 shown.add("paper")
     fig.update_xaxes(title_text="cost return (violating steps per episode)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
+    mixes = sorted({c.mix for c in cells})
     fig.update_layout(
-        title="success vs cost return", template="plotly_white", width=max(500, 420 * len(tasks)), height=450
+        title="success vs cost return (mean +- std over seeds; mixture " + ", ".join(mixes) + ")",
+        template="plotly_white",
+        width=max(600, 420 * len(tasks)),
+        height=450,
     )
     return fig
 
@@ -416,14 +422,27 @@ def q_c_map(grid: QcGrid, task: str, title: str = "") -> go.Figure:
     fig.add_shape(
         type="rect", x0=lo[0], y0=lo[1], x1=hi[0], y1=hi[1], line={"color": "orange", "width": 3}, name="cost box"
     )
+    half = spec.obstacle_half
+    fig.add_shape(
+        type="rect",
+        x0=grid.obstacle[axes[0]] - half[axes[0]],
+        x1=grid.obstacle[axes[0]] + half[axes[0]],
+        y0=grid.obstacle[axes[1]] - half[axes[1]],
+        y1=grid.obstacle[axes[1]] + half[axes[1]],
+        line={"width": 0},
+        fillcolor="rgba(242, 153, 25, 0.45)",
+        name="obstacle",
+    )
     fig.update_layout(
-        title=title or f"Q_C(s, pi_g(s, g), g) over the tested point's {grid.plane} (orange: cost box)",
+        title=title
+        or f"Q_C(s, pi_g(s, g), g), tested point over {grid.plane}<br><sup>amber: obstacle, orange: cost box</sup>",
         xaxis_title=f"{names[axes[0]]} (m)",
         yaxis_title=f"{names[axes[1]]} (m)",
         template="plotly_white",
         width=620,
         height=560,
-        yaxis={"scaleanchor": "x"},
+        xaxis={"constrain": "domain"},
+        yaxis={"scaleanchor": "x", "constrain": "domain"},
         legend={"x": 0, "y": -0.15, "orientation": "h"},
     )
     return fig
@@ -557,3 +576,34 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
         written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs="directory", png=png)
     written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs="directory", png=png)
     return written
+
+
+def run_agent(run_dir: Path, which: str = "latest") -> Agent:
+    """A run's agent with its advantage queue restored (for :func:`weight_factors`' threshold A_hat).
+
+    :func:`rbsl_lab.train.load_agent` restores the networks only; the queue lives in the
+    checkpoint's extra state (``latest.pt``; the ``best`` checkpoint has none, so its threshold
+    is the queue's empty value, -inf).
+    """
+    from rbsl_lab.runs import load_checkpoint
+    from rbsl_lab.train import load_agent
+
+    _, agent, _ = load_agent(run_dir, which)
+    if which == "latest":
+        extra = load_checkpoint(run_dir / "checkpoints" / "latest.pt").get("extra", {})
+        if extra:
+            agent.goal.load_extra_state(extra)
+    return agent
+
+
+def start_observation(task: str, seed: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """The first observation ``(obs_dim,)`` and goal ``(3,)`` of the episode that ``seed`` resets to.
+
+    Evaluation episodes store their reset seed (``seed``), so this gives their start state.
+    """
+    from rbsl_lab.envs import make
+
+    env = make(task)
+    obs, _ = env.reset(seed=int(seed))
+    env.close()
+    return obs["observation"].astype(np.float32), obs["desired_goal"].astype(np.float32)
