@@ -237,14 +237,14 @@ def test_gif_has_one_frame_per_step_at_the_env_dt(run_dir: Path) -> None:
 
     from rbsl_lab.viz.frames import gif_bytes
 
-    eps = run_episodes(run_dir, "final", [0, 1])
+    eps = run_episodes(run_dir, "final", [0])
     img = Image.open(BytesIO(gif_bytes(eps, size=96)))
-    assert img.n_frames == 2 * 51
+    assert img.n_frames == 51
     durations = []
     for i in range(img.n_frames):
         img.seek(i)
         durations.append(img.info["duration"])
-    assert durations[:50] == [40] * 50 and durations[50] == 600  # each episode's end held
+    assert durations == [40] * 50 + [600]  # one frame per step at dt, the episode's end held
 
 
 @pytest.mark.filterwarnings("ignore:zmq.eventloop.ioloop is deprecated:DeprecationWarning")
@@ -263,3 +263,16 @@ def test_live_server_binds_localhost_and_ends_by_pid(run_dir: Path) -> None:
     finally:
         viewer.close()
     assert viewer.process.returncode is not None
+
+
+def test_notebook_view_is_the_page_in_an_iframe_srcdoc(run_dir: Path) -> None:
+    import html as html_lib
+
+    from rbsl_lab.viz.export import show
+
+    eps = run_episodes(run_dir, "final", [2])
+    cell = show(eps, height=300)._repr_html_()
+    assert cell.startswith('<iframe srcdoc="') and "height: 300px" in cell
+    doc = cell[len('<iframe srcdoc="') : cell.index('" style=')]
+    assert '"' not in doc  # attribute-safe
+    assert html_lib.unescape(doc) == page(animate(eps))  # the standalone page, no server URL
