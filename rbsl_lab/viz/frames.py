@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import textwrap
 from collections.abc import Iterator
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -23,7 +24,7 @@ from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
 from rbsl_lab.viz.episodes import Episode, apply_layout, layout_ids, task_dt, task_model
 
 #: Width of the drawn path, metres.
-PATH_WIDTH = 0.006
+PATH_WIDTH = 0.008
 
 
 def _free_camera(camera: Camera) -> mujoco.MjvCamera:
@@ -91,26 +92,28 @@ def episode_frames(
         renderer.close()
 
 
-def _labelled(frame: NDArray[np.uint8], text: str) -> object:
+def _labelled(frame: NDArray[np.uint8], lines: list[str]) -> object:
     from PIL import Image, ImageDraw
 
     img = Image.fromarray(frame)
     draw = ImageDraw.Draw(img)
-    h = 18
+    lines = [part for line in lines for part in textwrap.wrap(line, max(img.width // 6, 10))]
+    h = 4 + 13 * len(lines)
     draw.rectangle([0, img.height - h, img.width, img.height], fill=(255, 255, 255))
-    draw.text((4, img.height - h + 3), text, fill=(0, 0, 0))
+    for i, text in enumerate(lines):
+        draw.text((4, img.height - h + 2 + 13 * i), text, fill=(0, 0, 0))
     return img
 
 
-def _step_text(ep: Episode, t: int) -> str:
-    parts = [f"episode {ep.index}", f"step {t}/{ep.steps}"]
+def _step_text(ep: Episode, t: int) -> list[str]:
+    """The footer: the episode's label, then the step, the acting policy and the step's cost."""
+    parts = [f"step {t}/{ep.steps}"]
     if t < ep.steps:
         if ep.recovery is not None:
             parts.append("pi_r acts" if ep.recovery[t] else "pi_g acts")
         if ep.cost[t] > 0.5:
             parts.append("cost 1")
-    parts.append("success" if ep.success else "failure")
-    return "  |  ".join(parts)
+    return [ep.label, "  |  ".join(parts)]
 
 
 def gif_bytes(episodes: list[Episode], camera: Camera = FETCH_CAMERA, size: int = 480) -> bytes:
