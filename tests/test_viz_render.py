@@ -98,7 +98,8 @@ def test_step_colours_follow_policy_and_cost(run_dir: Path) -> None:
     np.testing.assert_array_equal(colours[[3, 4]], [COST_COLOUR] * 2)  # red wins
     np.testing.assert_array_equal(colours[5], RECOVERY_COLOUR)
     np.testing.assert_array_equal(colours[[0, 6, 49]], [GOAL_COLOUR] * 3)
-    np.testing.assert_array_equal(step_colours(replace(e, cost=cost, recovery=None))[0], DATA_COLOUR)
+    np.testing.assert_array_equal(step_colours(replace(e, cost=cost, recovery=None))[0], GOAL_COLOUR)  # no switching
+    np.testing.assert_array_equal(step_colours(replace(e, recovery=None, from_dataset=True))[0], DATA_COLOUR)
 
 
 def test_dataset_episodes_replay_to_the_stored_positions() -> None:
@@ -115,7 +116,7 @@ def test_dataset_episodes_replay_to_the_stored_positions() -> None:
         mujoco.mj_kinematics(model, data)
         np.testing.assert_allclose(data.xpos[body], ds.ag[2, t], atol=1e-5)
     np.testing.assert_array_equal(ep.cost, ds.c[2])
-    assert ep.recovery is None and "push_expert.npz, episode 2 (expert)" in ep.label
+    assert ep.recovery is None and ep.from_dataset and "push_expert.npz, episode 2 (expert)" in ep.label
 
 
 def test_a_dataset_that_does_not_replay_is_refused(tmp_path: Path) -> None:

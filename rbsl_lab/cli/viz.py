@@ -25,19 +25,22 @@ def episode_list(text: str) -> list[int]:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from rbsl_lab.errors import InvalidOptionError
     from rbsl_lab.viz.episodes import dataset_episodes, run_episodes
-    from rbsl_lab.viz.export import check_output, render_file
+    from rbsl_lab.viz.export import check_output, frame_count, render_file
 
     if (args.run_dir is None) == (args.dataset is None):
         raise InvalidOptionError("render needs a RUN_DIR or --dataset PATH (one of them)")
     out = Path(args.out)
-    check_output(out, args.force)  # before any work
+    suffix = check_output(out, args.force)  # before any work
     if args.dataset is not None:
         episodes = dataset_episodes(Path(args.dataset), args.episodes)
     else:
         episodes = run_episodes(Path(args.run_dir), args.which, args.episodes)
-    render_file(episodes, out, force=args.force)
+    with tqdm(total=frame_count(episodes, suffix), desc="MuJoCo frames", unit="frame", disable=None) as bar:
+        render_file(episodes, out, force=args.force, on_frame=lambda: bar.update(1))
     print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {len(episodes)} episode(s))")
     return 0
 

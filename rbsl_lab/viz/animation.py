@@ -118,15 +118,14 @@ def step_colours(episode: Episode) -> NDArray[np.float64]:
     """The colour ``(T, 3)`` of each path segment ``s_t -> s_{t+1}``.
 
     Red (:data:`COST_COLOUR`) where ``c_t = 1``, else the colour of the policy that chose
-    ``a_t``: :data:`RECOVERY_COLOUR` or :data:`GOAL_COLOUR`, or :data:`DATA_COLOUR` for
-    episodes without a switching policy.
+    ``a_t``: :data:`RECOVERY_COLOUR` where pi_r acted, :data:`GOAL_COLOUR` where the agent's
+    goal policy did (every step of a run without switching), :data:`DATA_COLOUR` for a
+    dataset's behaviour policy.
     """
     n = episode.steps
     out = np.empty((n, 3))
-    if episode.recovery is None:
-        out[:] = DATA_COLOUR
-    else:
-        out[:] = GOAL_COLOUR
+    out[:] = DATA_COLOUR if episode.from_dataset else GOAL_COLOUR
+    if episode.recovery is not None:
         out[episode.recovery.astype(bool)] = RECOVERY_COLOUR
     out[episode.cost > 0.5] = COST_COLOUR
     return out

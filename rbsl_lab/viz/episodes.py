@@ -46,12 +46,14 @@ class Episode:
         goal: The desired goal ``(3,)``.
         obstacle: The obstacle centre ``(3,)``.
         cost: Cost of each step ``(T,)`` (``c_t``, the cost of ``s_{t+1}``).
-        recovery: ``(T,)`` whether pi_r acted at step ``t`` (``None``: no switching policy,
-            e.g. dataset episodes).
+        recovery: ``(T,)`` whether pi_r acted at step ``t`` (``None``: no switching policy:
+            a non-RbSL run, or a dataset).
         q_c: ``Q_C(s_t, pi_g(s_t, g), g)`` per step ``(T,)``, or ``None``.
         success: Whether the last state is within the success distance of the goal.
         label: One line naming the episode (source, index, outcome).
         index: The episode's index in its source.
+        from_dataset: Whether a dataset's behaviour policy (expert or random) acted, rather
+            than a trained agent.
     """
 
     task: str
@@ -65,6 +67,7 @@ class Episode:
     success: bool
     label: str
     index: int
+    from_dataset: bool = False
 
     @property
     def steps(self) -> int:
@@ -272,6 +275,7 @@ def dataset_episodes(path: Path, episodes: list[int] | None = None) -> list[Epis
                         f"cost return {ds.c[i].sum():.0f}"
                     ),
                     index=i,
+                    from_dataset=True,
                 )
             )
     finally:

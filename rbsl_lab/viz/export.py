@@ -8,6 +8,7 @@ refuses to overwrite an existing file unless ``force``, and writes atomically (t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from rbsl_lab.errors import RbslError
@@ -54,7 +55,24 @@ def _atomic_write(out: Path, data: bytes) -> None:
     atomic_write_bytes(out, data)
 
 
-def render_file(episodes: list[Episode], out: Path, force: bool = False, camera: Camera = FETCH_CAMERA) -> Path:
+def frame_count(episodes: list[Episode], suffix: str) -> int:
+    """How many MuJoCo frames :func:`render_file` renders for ``suffix`` (0 for HTML)."""
+    from rbsl_lab.viz.frames import strip_steps
+
+    if suffix == ".gif":
+        return sum(e.steps + 1 for e in episodes)
+    if suffix == ".png":
+        return sum(len(strip_steps(e)) for e in episodes)
+    return 0
+
+
+def render_file(
+    episodes: list[Episode],
+    out: Path,
+    force: bool = False,
+    camera: Camera = FETCH_CAMERA,
+    on_frame: Callable[[], None] | None = None,
+) -> Path:
     """Write episodes to ``out``: ``.html`` (3-D, animated), ``.gif`` (MuJoCo frames) or ``.png`` (a strip).
 
     Args:
@@ -62,6 +80,7 @@ def render_file(episodes: list[Episode], out: Path, force: bool = False, camera:
         out: The output file; its suffix picks the format.
         force: Overwrite an existing file.
         camera: The view.
+        on_frame: Called after each MuJoCo frame of a GIF or PNG (progress; see :func:`frame_count`).
 
     Returns:
         ``out``.
@@ -72,6 +91,9 @@ def render_file(episodes: list[Episode], out: Path, force: bool = False, camera:
     else:
         from rbsl_lab.viz.frames import gif_bytes, strip_png_bytes
 
-        data = gif_bytes(episodes, camera) if suffix == ".gif" else strip_png_bytes(episodes, camera)
+        if suffix == ".gif":
+            data = gif_bytes(episodes, camera, on_frame=on_frame)
+        else:
+            data = strip_png_bytes(episodes, camera, on_frame=on_frame)
         _atomic_write(out, data)
     return out

@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 import os
 import textwrap
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -116,28 +116,63 @@ def _step_text(ep: Episode, t: int) -> list[str]:
     return [ep.label, "  |  ".join(parts)]
 
 
-def gif_bytes(episodes: list[Episode], camera: Camera = FETCH_CAMERA, size: int = 480) -> bytes:
-    """An animated GIF of the episodes: one frame per step at the env's ``dt``, each end held."""
+def gif_bytes(
+    episodes: list[Episode],
+    camera: Camera = FETCH_CAMERA,
+    size: int = 480,
+    on_frame: Callable[[], None] | None = None,
+) -> bytes:
+    """An animated GIF of the episodes: one frame per step at the env's ``dt``, each end held.
+
+    Args:
+        episodes: Episodes of one task.
+        camera: The view.
+        size: Frame width and height in pixels.
+        on_frame: Called after each rendered frame (progress).
+    """
     dt_ms = round(task_dt(episodes[0].task) * 1000)
     hold_ms = round(HOLD_SECONDS * 1000)
     images, durations = [], []
     for k, t, frame in episode_frames(episodes, camera, size, size):
         images.append(_labelled(frame, _step_text(episodes[k], t)))
         durations.append(hold_ms if t == episodes[k].steps else dt_ms)
+        if on_frame is not None:
+            on_frame()
     buf = io.BytesIO()
     first = images[0]
     first.save(buf, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)  # type: ignore[attr-defined]
     return buf.getvalue()
 
 
-def strip_png_bytes(episodes: list[Episode], camera: Camera = FETCH_CAMERA, size: int = 320, shots: int = 6) -> bytes:
-    """A PNG with one row per episode of ``shots`` evenly spaced steps (the last one included)."""
+def strip_steps(episode: Episode, shots: int = 6) -> set[int]:
+    """The ``shots`` evenly spaced steps of a strip, first and last included."""
+    return set(np.linspace(0, episode.steps, shots).round().astype(int).tolist())
+
+
+def strip_png_bytes(
+    episodes: list[Episode],
+    camera: Camera = FETCH_CAMERA,
+    size: int = 320,
+    shots: int = 6,
+    on_frame: Callable[[], None] | None = None,
+) -> bytes:
+    """A PNG with one row per episode of ``shots`` evenly spaced steps (the last one included).
+
+    Args:
+        episodes: Episodes of one task.
+        camera: The view.
+        size: Width and height of each shot in pixels.
+        shots: Shots per episode.
+        on_frame: Called after each rendered shot (progress).
+    """
     from PIL import Image
 
     rows: dict[int, list[object]] = {}
-    wanted = {k: set(np.linspace(0, ep.steps, shots).round().astype(int).tolist()) for k, ep in enumerate(episodes)}
+    wanted = {k: strip_steps(ep, shots) for k, ep in enumerate(episodes)}
     for k, t, frame in episode_frames(episodes, camera, size, size, steps=wanted):
         rows.setdefault(k, []).append(_labelled(frame, _step_text(episodes[k], t)))
+        if on_frame is not None:
+            on_frame()
     width = max(len(r) for r in rows.values()) * size
     sheet = Image.new("RGB", (width, size * len(rows)), (255, 255, 255))
     for k, row in rows.items():

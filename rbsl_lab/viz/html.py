@@ -122,10 +122,13 @@ def _legend(animation: Animation) -> str:
         r, g, b = (round(c * 255) for c in rgb)
         return f'<span class="sw" style="background: rgb({r}, {g}, {b})"></span>{text}'
 
+    items = []
+    if any(e.from_dataset for e in animation.episodes):
+        items.append(swatch(DATA_COLOUR, "dataset's policy acted"))
+    if any(not e.from_dataset for e in animation.episodes):
+        items.append(swatch(GOAL_COLOUR, "pi_g acted"))
     if any(e.recovery is not None for e in animation.episodes):
-        items = [swatch(GOAL_COLOUR, "pi_g acted"), swatch(RECOVERY_COLOUR, "pi_r acted")]
-    else:
-        items = [swatch(DATA_COLOUR, "path")]
+        items.append(swatch(RECOVERY_COLOUR, "pi_r acted"))
     items.append(swatch(COST_COLOUR, "step cost"))
     return "path of the tested point:" + "".join(items)
 
