@@ -54,6 +54,17 @@ def main() -> None:
         cli = cli_seconds(["--dataset", str(path), "--episodes", "0"])
         row = f"{path.name + ' episode 0':<34}{replay:>10.2f}{first:>16.2f}{second:>16.2f}{size / 1e6:>10.2f}"
         print(f"{row}{cli:>8.2f}")
+    from rbsl_lab.viz.frames import gif_bytes
+
+    print("\nGIF (MuJoCo's renderer, 480 x 480, 51 frames)")
+    print(f"{'source':<34}{'GIF s':>10}{'GIF MB':>10}")
+    for task in TASKS:
+        episodes = dataset_episodes(shipped_datasets_dir() / f"{task}_expert.npz", [0])
+        t0 = time.perf_counter()
+        data = gif_bytes(episodes)
+        print(f"{task + '_expert.npz episode 0':<34}{time.perf_counter() - t0:>10.2f}{len(data) / 1e6:>10.2f}")
+    if sys.argv[1:]:
+        print()
     for run_dir in sys.argv[1:]:
         episodes = run_episodes(Path(run_dir), "final", [0])
         first, size = export_seconds(episodes)

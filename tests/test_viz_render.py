@@ -229,6 +229,15 @@ def test_render_command_runs_as_a_process(run_dir: Path, tmp_path: Path) -> None
         f"rbsl-lab: error: {tmp_path / 'x.svg'}: unknown output format '.svg'; valid: .html, .gif, .png"
     ]
     assert not out.exists()
+    # a render of stored episodes needs no networks: torch stays unloaded (a quick start)
+    code = (
+        "import sys; from rbsl_lab.cli import main; "
+        f"c = main(['render', {str(run_dir)!r}, '--out', {str(tmp_path / 'y.html')!r}]); "
+        "print(c, 'torch' in sys.modules)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.stdout.strip().splitlines()[-1] == "0 False", proc.stderr
+    assert (tmp_path / "y.html").stat().st_size > 1_000_000
 
 
 def test_gif_has_one_frame_per_step_at_the_env_dt(run_dir: Path) -> None:

@@ -142,16 +142,45 @@ def _indices(requested: list[int] | None, available: int, what: str) -> list[int
     return list(requested)
 
 
+@dataclass(frozen=True)
+class RunIdentity:
+    """The fields of a run's ``config.json`` a picture needs."""
+
+    algo: str
+    task: str
+    mix: str
+    seed: int
+    cycles: int
+
+
+def run_identity(run_dir: Path) -> RunIdentity:
+    """Read a run's identity from its ``config.json``.
+
+    Reads the JSON directly rather than through :func:`rbsl_lab.runs.read_config`, whose module
+    imports torch: a render of stored episodes needs no networks and starts seconds sooner.
+
+    Raises:
+        EpisodeError: ``run_dir`` is missing or not a run directory.
+    """
+    path = run_dir / "config.json"
+    if not run_dir.is_dir():
+        raise EpisodeError(f"{run_dir}: no such run directory")
+    if not path.exists():
+        raise EpisodeError(f"{run_dir}: not a run directory (no config.json)")
+    try:
+        d = json.loads(path.read_text())
+        return RunIdentity(str(d["algo"]), str(d["task"]), str(d["mix"]), int(d["seed"]), int(d["cycles"]))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise EpisodeError(f"{path}: not a valid run config ({type(exc).__name__}: {exc})") from None
+
+
 def eval_archive(run_dir: Path, which: str = "final") -> Path:
     """The ``evals/*.npz`` of a run's final or best evaluation.
 
     Raises:
-        EpisodeError: the run has no such evaluation (yet).
-        RunDirError: ``run_dir`` is not a run directory.
+        EpisodeError: ``run_dir`` is not a run directory, or has no such evaluation (yet).
     """
-    from rbsl_lab.runs import read_config
-
-    cfg = read_config(run_dir)
+    cfg = run_identity(run_dir)
     if which == "final":
         path = run_dir / "evals" / "final.npz"
     elif which == "best":
@@ -180,9 +209,7 @@ def run_episodes(run_dir: Path, which: str = "final", episodes: list[int] | None
     Returns:
         One :class:`Episode` per index, labelled with the run and the outcome.
     """
-    from rbsl_lab.runs import read_config
-
-    cfg = read_config(run_dir)
+    cfg = run_identity(run_dir)
     path = eval_archive(run_dir, which)
     try:
         with np.load(path, allow_pickle=False) as archive:

@@ -8,6 +8,7 @@ refuses to overwrite an existing file unless ``force``, and writes atomically (t
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -49,10 +50,16 @@ def check_output(out: Path, force: bool) -> str:
     return suffix
 
 
-def _atomic_write(out: Path, data: bytes) -> None:
-    from rbsl_lab.runs import atomic_write_bytes
+def atomic_write(out: Path, data: bytes) -> None:
+    """Write through a temporary file and a rename, like :func:`rbsl_lab.runs.atomic_write_bytes`.
 
-    atomic_write_bytes(out, data)
+    Kept here because :mod:`rbsl_lab.runs` imports torch, which a render does not need (it
+    would triple a render's start-up time).
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, out)
 
 
 def frame_count(episodes: list[Episode], suffix: str) -> int:
@@ -87,7 +94,7 @@ def render_file(
     """
     suffix = check_output(out, force)
     if suffix == ".html":
-        _atomic_write(out, page(animate(episodes), camera).encode("utf-8"))
+        atomic_write(out, page(animate(episodes), camera).encode("utf-8"))
     else:
         from rbsl_lab.viz.frames import gif_bytes, strip_png_bytes
 
@@ -95,5 +102,5 @@ def render_file(
             data = gif_bytes(episodes, camera, on_frame=on_frame)
         else:
             data = strip_png_bytes(episodes, camera, on_frame=on_frame)
-        _atomic_write(out, data)
+        atomic_write(out, data)
     return out
