@@ -41,7 +41,7 @@ def screenshot(html: Path, seconds: float, out: Path) -> np.ndarray:
         "--proxy-server=127.0.0.1:9",  # any network request would fail
         "--hide-scrollbars",
         f"--window-size={W},{H}",
-        "--virtual-time-budget=3000",
+        "--virtual-time-budget=2000",
         f"--screenshot={out}",
         f"{html.as_uri()}#t={seconds}",
     ]
