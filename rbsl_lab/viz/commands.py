@@ -11,11 +11,14 @@ Tree (``ROOT`` = ``/rbsl``)::
     /rbsl/bodies/<body>/<geom>     fixed: the geom's pose in the body frame; the object's own
                                    matrix is the shape's intrinsic (y-to-z turn, ellipsoid radii)
     /rbsl/sites/<site>             animated: the site's world pose (the goal moves per episode)
+    /rbsl/sites/<site>/shape       the site's shape
     /rbsl/paths/<k>                episode k's path, visible while episode k plays
 
 Matrices go out column-major (three.js ``Matrix4.fromArray``), both in ``set_transform`` and in
 an object's ``matrix``. Geometry UUIDs derive from the paths, so the same input gives the same
-bytes. Meshes are sent once; frames carry only node poses.
+bytes. Mesh data goes out once, in its geom's ``set_object``; frames carry only node poses.
+(Two geoms sharing one mesh would each carry it: three.js JSON shares geometry only within one
+``set_object``. No Fetch mesh is shared.)
 """
 
 from __future__ import annotations

@@ -152,7 +152,7 @@ class Scene:
     Attributes:
         nodes: The moving frames (bodies with visible geoms, then visible sites).
         visuals: The drawn geoms and sites.
-        meshes: Mesh data by model mesh index (each sent once).
+        meshes: Mesh data by model mesh index (each read once).
         skipped: ``(name, reason)`` of geoms that could not be drawn (height fields, SDFs).
     """
 
