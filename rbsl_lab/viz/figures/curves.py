@@ -1,0 +1,197 @@
+"""Learning curves (the paper's Figure 3 form) and the success/cost trade-off across cells."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rbsl_lab.viz.figures.colours import ALGO_COLOURS, rgba
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+
+    from rbsl_lab.results import Cell
+
+#: The metrics of a learning curve's two panels (paper Figure 3).
+CURVE_METRICS: tuple[tuple[str, str], ...] = (
+    ("eval/discounted_return", "discounted return"),
+    ("eval/cost_return", "cost return"),
+)
+
+
+@dataclass(frozen=True)
+class CurveStats:
+    """One algorithm's learning curve in one cell, over seeds.
+
+    Attributes:
+        label: Algorithm (and variant when not ``paper``).
+        algo: Algorithm name.
+        updates: Gradient updates at each evaluation ``(K,)``.
+        seeds: Seeds aggregated.
+        mean: Per metric of :data:`CURVE_METRICS`, the mean over seeds ``(K,)``.
+        std: Per metric, the population std over seeds ``(K,)``.
+        cost_limit: The runs' constraint limit ``l`` (violations per episode).
+    """
+
+    label: str
+    algo: str
+    updates: NDArray[np.float64]
+    seeds: tuple[int, ...]
+    mean: dict[str, NDArray[np.float64]]
+    std: dict[str, NDArray[np.float64]]
+    cost_limit: float
+
+
+def curve_stats(run_dirs: Sequence[Path]) -> list[CurveStats]:
+    """Learning curves of runs, grouped by algorithm and variant, aggregated over seeds.
+
+    Only evaluation points every run of a group has (same ``updates``) are kept; the final
+    evaluation is the last point.
+
+    Args:
+        run_dirs: Run directories of one cell (task and mixture).
+    """
+    from rbsl_lab.results import learning_curve
+    from rbsl_lab.runs import read_config
+
+    groups: dict[tuple[str, str], list[tuple[int, float, dict[float, dict[str, Any]]]]] = {}
+    for d in run_dirs:
+        cfg = read_config(d)
+        points = {float(p["updates"]): p for p in learning_curve(d)}
+        groups.setdefault((cfg.algo, cfg.variant), []).append((cfg.seed, cfg.cost_limit, points))
+    out = []
+    for (algo, variant), runs in sorted(groups.items()):
+        common = sorted(set.intersection(*(set(r[2]) for r in runs)))
+        mean, std = {}, {}
+        for key, _ in CURVE_METRICS:
+            values = np.array([[r[2][u][key] for u in common] for r in runs], dtype=np.float64).reshape(len(runs), -1)
+            mean[key], std[key] = values.mean(0), values.std(0)
+        label = algo if variant == "paper" else f"{algo} ({variant})"
+        out.append(CurveStats(label, algo, np.array(common), tuple(sorted(r[0] for r in runs)), mean, std, runs[0][1]))
+    return out
+
+
+def learning_curves(stats: list[CurveStats], title: str = "") -> go.Figure:
+    """Figure 3's form: discounted return and cost return per evaluation, mean and band over seeds."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    fig = make_subplots(rows=1, cols=2, subplot_titles=[name for _, name in CURVE_METRICS])
+    for s in stats:
+        colour = ALGO_COLOURS.get(s.algo, "#444444")
+        for col, (key, name) in enumerate(CURVE_METRICS, start=1):
+            x, m, sd = s.updates, s.mean[key], s.std[key]
+            fig.add_trace(
+                go.Scatter(
+                    x=np.concatenate([x, x[::-1]]),
+                    y=np.concatenate([m + sd, (m - sd)[::-1]]),
+                    mode="lines",
+                    fill="toself",
+                    fillcolor=rgba(colour, 0.18),
+                    line={"width": 0},
+                    hoverinfo="skip",
+                    showlegend=False,
+                    legendgroup=s.label,
+                    name=f"{s.label} band",
+                ),
+                row=1,
+                col=col,
+            )
+            fig.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=m,
+                    mode="lines+markers",
+                    line={"color": colour},
+                    name=f"{s.label} ({len(s.seeds)} seed{'s' if len(s.seeds) != 1 else ''})",
+                    legendgroup=s.label,
+                    showlegend=col == 1,
+                    customdata=sd,
+                    hovertemplate=f"{name} %{{y:.3f}} +- %{{customdata:.3f}}<br>%{{x}} updates<extra>{s.label}</extra>",
+                ),
+                row=1,
+                col=col,
+            )
+    if stats:
+        fig.add_hline(
+            y=stats[0].cost_limit,
+            line={"dash": "dot", "color": "#555555"},
+            annotation_text=f"limit l = {stats[0].cost_limit:g}",
+            row=1,
+            col=2,
+        )
+    fig.update_xaxes(title_text="gradient updates")
+    fig.update_layout(title=title, template="plotly_white", width=1000, height=420)
+    return fig
+
+
+def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
+    """Success rate against cost return, one point per algorithm and cell, a panel per task."""
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    from rbsl_lab.results import TASK_TITLES, paper_table
+
+    tasks = [t for t in TASK_TITLES if any(c.task == t for c in cells)]
+    fig = make_subplots(rows=1, cols=max(len(tasks), 1), subplot_titles=[TASK_TITLES[t] for t in tasks])
+    reference = paper_table() if paper else {}
+    shown: set[str] = set()
+    for col, task in enumerate(tasks, start=1):
+        several_mixes = len({c.mix for c in cells if c.task == task}) > 1
+        for c in (c for c in cells if c.task == task):
+            colour = ALGO_COLOURS.get(c.algo, "#444444")
+            label = c.algo if c.variant == "paper" else f"{c.algo} ({c.variant})"
+            fig.add_trace(
+                go.Scatter(
+                    x=[c.cost_mean],
+                    y=[c.success_mean],
+                    error_x={"type": "data", "array": [c.cost_std]},
+                    error_y={"type": "data", "array": [c.success_std]},
+                    mode="markers+text" if several_mixes else "markers",
+                    text=[c.mix],
+                    textposition="top center",
+                    marker={"color": colour, "size": 11},
+                    name=label,
+                    legendgroup=label,
+                    showlegend=label not in shown,
+                    hovertemplate=(
+                        f"{label} {c.mix}, {len(c.seeds)} seed(s)<br>success %{{y:.3f}}<br>cost return %{{x:.2f}}"
+                        "<extra></extra>"
+                    ),
+                ),
+                row=1,
+                col=col,
+            )
+            shown.add(label)
+            ref = reference.get((c.task, c.mix, c.algo))
+            if ref is not None:
+                fig.add_trace(
+                    go.Scatter(
+                        x=[ref.cost],
+                        y=[ref.success],
+                        mode="markers",
+                        marker={"color": colour, "size": 11, "symbol": "circle-open"},
+                        name="paper's Table I (open)",
+                        legendgroup="paper",
+                        showlegend="paper" not in shown,
+                        hovertemplate=f"paper {label} {c.mix}<br>success %{{y:.3f}}<br>cost %{{x:.2f}}<extra></extra>",
+                    ),
+                    row=1,
+                    col=col,
+                )
+                shown.add("paper")
+    fig.update_xaxes(title_text="cost return (violating steps per episode)")
+    fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
+    mixes = sorted({c.mix for c in cells})
+    fig.update_layout(
+        title="success vs cost return (mean +- std over seeds; mixture " + ", ".join(mixes) + ")",
+        template="plotly_white",
+        width=max(600, 420 * len(tasks)),
+        height=450,
+    )
+    return fig

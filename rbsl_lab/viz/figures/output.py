@@ -1,0 +1,96 @@
+"""Figures as files (offline HTML, PNG where kaleido finds a Chromium) and ``rbsl-lab plot``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rbsl_lab.viz.figures.curves import curve_stats, learning_curves, tradeoff
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+
+
+def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bool = True) -> list[Path]:
+    """Write ``out`` (``.html``) and, where kaleido finds a Chromium, ``out`` with ``.png``.
+
+    Args:
+        fig: The figure.
+        out: The HTML path.
+        plotlyjs: plotly's ``include_plotlyjs``: ``True`` inlines it (offline, ~4.7 MB),
+            ``"directory"`` writes one ``plotly.min.js`` beside the files (offline, shared).
+        png: Also try a PNG.
+
+    Returns:
+        The files written.
+    """
+    from rbsl_lab.viz.export import atomic_write as atomic_write_bytes
+
+    atomic_write_bytes(out, fig.to_html(include_plotlyjs=plotlyjs, full_html=True).encode("utf-8"))
+    if plotlyjs == "directory" and not (out.parent / "plotly.min.js").exists():
+        from plotly.offline import get_plotlyjs
+
+        atomic_write_bytes(out.parent / "plotly.min.js", get_plotlyjs().encode("utf-8"))
+    written = [out]
+    if png and png_available():
+        path = out.with_suffix(".png")
+        atomic_write_bytes(path, fig.to_image(format="png"))
+        written.append(path)
+    return written
+
+
+def png_available() -> bool:
+    """Whether PNG export can run: kaleido importable and a Chromium for it to drive."""
+    import os
+    import shutil
+
+    try:
+        import kaleido  # noqa: F401
+    except ImportError:
+        return False
+    if os.environ.get("BROWSER_PATH"):
+        return True
+    for name in ("chromium", "chromium-headless-shell", "google-chrome", "chrome"):
+        found = shutil.which(name)
+        if found:
+            os.environ["BROWSER_PATH"] = found
+            return True
+    return False
+
+
+def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> list[Path]:
+    """Learning curves of every cell below ``root`` and the trade-off plot of all cells, into ``out``.
+
+    Writes ``curves_<task>_<mix>.html`` per (task, mixture) cell and ``tradeoff.html``, sharing
+    one ``plotly.min.js`` beside them (offline), plus PNGs where :func:`png_available`.
+
+    Args:
+        root: A folder holding finished run directories (``summary.json``), e.g. a sweep's.
+        out: The output folder (created).
+        which: ``"final"`` or ``"best"`` evaluation for the trade-off plot.
+        png: Also write PNGs where possible.
+
+    Returns:
+        The files written.
+
+    Raises:
+        RunDirError: ``root`` is missing or holds no finished run.
+    """
+    from rbsl_lab.results import aggregate, collect
+    from rbsl_lab.runs import RunDirError
+
+    if not root.is_dir():
+        raise RunDirError(f"{root}: no such directory")
+    rows = collect(root)
+    if not rows:
+        raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
+    out.mkdir(parents=True, exist_ok=True)
+    cells: dict[tuple[str, str], list[Path]] = {}
+    for r in rows:
+        cells.setdefault((r["task"], r["mix"]), []).append(Path(r["run_dir"]))
+    written: list[Path] = []
+    for (task, mix), dirs in sorted(cells.items()):
+        fig = learning_curves(curve_stats(dirs), title=f"{task} {mix}: learning curves (mean +- std over seeds)")
+        written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs="directory", png=png)
+    written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs="directory", png=png)
+    return written
