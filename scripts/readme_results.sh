@@ -20,7 +20,13 @@ if [ "$part" = reach ] || [ "$part" = all ]; then
   $lab sweep --algos gcsl,wgcsl,gofar,amlag,rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --out "$root/reach"
   $lab sweep --algos rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --set filtering=release --out "$root/reach_filtering"
   $lab sweep --algos rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --variant release --out "$root/reach_release"
-  for d in reach reach_filtering reach_release; do $lab table "$root/$d"; done
+  for d in reach reach_filtering reach_release; do
+    $lab table "$root/$d"
+    for run in "$root/$d"/rbsl_*; do
+      [ -f "$run/evals_readme_pi_g.json" ] || $lab eval "$run" --no-recovery --json > "$run/evals_readme_pi_g.json"
+    done
+    .venv/bin/python scripts/limit_table.py "$root/$d"/rbsl_*
+  done
 fi
 
 if [ "$part" = push_tiny ] || [ "$part" = all ]; then
