@@ -27,6 +27,7 @@ from rbsl_lab.data.dataset import write_npz
 from rbsl_lab.data.recovery import recovery_dataset, shape_costs
 from rbsl_lab.envs.tasks import get_task
 from rbsl_lab.evaluate import Evaluation, evaluate
+from rbsl_lab.run_state import ensure_free, own_run
 from rbsl_lab.runs import (
     RunDirError,
     append_metrics,
@@ -261,10 +262,11 @@ def train(
     ds = load_training_data(cfg, data_dir)
     run = build(cfg, ds)
     run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(run_dir / "config.json", cfg.to_dict())
-    atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
-    atomic_write_bytes(run_dir / "metrics.jsonl", b"")
-    return _loop(run, run_dir, 0, None, [], on_cycle, stop_after)
+    with own_run(run_dir, cfg.cycles, "train") as owner:  # status.json: lock, heartbeat, how it ended
+        atomic_write_json(run_dir / "config.json", cfg.to_dict())
+        atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
+        atomic_write_bytes(run_dir / "metrics.jsonl", b"")
+        return _loop(run, run_dir, 0, None, [], owner.wrap(on_cycle), stop_after)
 
 
 def resume(
@@ -283,6 +285,7 @@ def resume(
     cfg = read_config(run_dir)
     if (run_dir / "summary.json").exists():
         raise RunDirError(f"{run_dir}: the run is already complete ({cfg.cycles} cycles)")
+    ensure_free(run_dir)  # a live owner: one clear error before any loading
     record_path = run_dir / "data.json"
     record = json.loads(record_path.read_text()) if record_path.exists() else {}
     if data_dir is None and "data_dir" in record:
@@ -297,5 +300,6 @@ def resume(
         state = load_checkpoint(ckpt)
         _restore(run, state)
         start, best, window = int(state["cycle"]), state["best"], list(state["window"])
-    truncate_metrics(run_dir, start)
-    return _loop(run, run_dir, start, best, window, on_cycle, stop_after)
+    with own_run(run_dir, cfg.cycles, "resume", start) as owner:  # status.json: lock, heartbeat, how it ended
+        truncate_metrics(run_dir, start)
+        return _loop(run, run_dir, start, best, window, owner.wrap(on_cycle), stop_after)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from rbsl_lab.cli import datasets, results, tasks, training
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
+from rbsl_lab.run_state import RunCancelled
 
 __all__ = ["EXIT_USAGE", "build_parser", "main"]
 
@@ -40,6 +41,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RbslError as exc:
         print(f"rbsl-lab: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RunCancelled:
+        print("rbsl-lab: cancelled (SIGTERM); the run can be resumed with --resume", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("rbsl-lab: interrupted", file=sys.stderr)
         return 130
