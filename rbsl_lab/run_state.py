@@ -245,6 +245,7 @@ class RunOwner:
         self._lock = threading.Lock()
         self._last = 0.0
         self._stop = threading.Event()
+        self.cancel_requested = False
         self._thread = threading.Thread(target=self._beat_forever, name="rbsl-heartbeat", daemon=True)
 
     def _write(self) -> None:
@@ -260,7 +261,13 @@ class RunOwner:
                     self._write()
 
     def beat(self, cycle: int) -> None:
-        """Record that ``cycle`` is done (written now if the last write is over 0.5 s old)."""
+        """Record that ``cycle`` is done (written now if the last write is over 0.5 s old).
+
+        Raises:
+            RunCancelled: SIGTERM came earlier and something swallowed its exception.
+        """
+        if self.cancel_requested:
+            raise RunCancelled("cancelled by SIGTERM")
         self.record["cycle"] = cycle
         if time.monotonic() - self._last >= 0.5:
             self._write()
@@ -352,6 +359,7 @@ def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> I
     in_main = threading.current_thread() is threading.main_thread()
 
     def on_sigterm(signum: int, frame: FrameType | None) -> None:
+        owner.cancel_requested = True  # raised again at the next cycle if this one is swallowed
         raise RunCancelled("cancelled by SIGTERM")
 
     if in_main:

@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from rbsl_lab.cli import datasets, results, tasks, training
+from rbsl_lab.cli import datasets, results, tasks, training, tui
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
 from rbsl_lab.run_state import RunCancelled
@@ -20,7 +20,7 @@ from rbsl_lab.run_state import RunCancelled
 __all__ = ["EXIT_USAGE", "build_parser", "main"]
 
 # The order of the subcommands in ``rbsl-lab --help``.
-_GROUPS = (tasks.register, datasets.register, training.register, results.register)
+_GROUPS = (tasks.register, datasets.register, training.register, results.register, tui.register)
 
 
 def build_parser() -> argparse.ArgumentParser:

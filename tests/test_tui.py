@@ -1,0 +1,450 @@
+"""Pilot tests of ``rbsl-lab tui``: every screen and flow, driven by keys as a user would."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import io
+import json
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from rbsl_lab.tui.app import RbslApp
+from rbsl_lab.tui.screens.datasets import DatasetsScreen
+from rbsl_lab.tui.screens.detail import DetailScreen
+from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
+from rbsl_lab.tui.screens.help import HelpScreen
+from rbsl_lab.tui.screens.new_run import NewRunScreen
+from rbsl_lab.tui.screens.runs import RunsScreen
+from rbsl_lab.tui.screens.summary import SummaryScreen
+from rbsl_lab.tui.summary_table import summary_rows, to_csv, to_markdown
+from textual.pilot import Pilot
+from textual.widgets import DataTable, Input, Label, Select, Static
+from textual.worker import WorkerCancelled
+from tui_fixtures import make_datasets, make_gallery, make_run
+
+from rbsl_lab.algos.config import resolve_config
+from rbsl_lab.results import aggregate, collect
+from rbsl_lab.run_state import process_start_time, read_state
+from rbsl_lab.train import train
+
+pytestmark = pytest.mark.asyncio
+SIZE = (120, 40)
+
+
+async def settle(pilot: Pilot[None]) -> None:
+    """Let the workers finish and the messages they posted be handled."""
+    for _ in range(3):
+        try:
+            await pilot.app.workers.wait_for_complete()
+        except WorkerCancelled:  # an exclusive worker replaced by a newer one: wait for that one
+            continue
+        await pilot.pause()
+
+
+async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        app = pilot.app
+        assert time.monotonic() < deadline, f"timed out: {[n.message for n in app._notifications]} {app.rows}"
+        await asyncio.sleep(0.05)
+        await pilot.pause()
+
+
+def states(app: RbslApp) -> dict[str, str]:
+    return {r.key: r.state for r in app.rows}
+
+
+def table_keys(app: RbslApp) -> list[str]:
+    table = app.screen.query_one("#runs", DataTable)
+    return [str(k.value) for k in table.rows]
+
+
+async def fill_form(pilot: Pilot[None], **fields: str) -> None:
+    screen = pilot.app.screen
+    assert isinstance(screen, NewRunScreen)
+    for name, value in fields.items():
+        if name in ("preset", "variant"):
+            screen.query_one(f"#{name}", Select).value = value
+        else:
+            screen.query_one(f"#{name}", Input).value = value
+    await settle(pilot)
+
+
+def error_of(app: RbslApp, name: str) -> str:
+    label = app.screen.query_one(f"#{name}-error", Label)
+    return str(label.render()) if label.display else ""
+
+
+async def test_runs_screen_lists_every_state_and_unreadable_never_crashes(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    (tmp_path / "broken_metrics").mkdir()
+    (tmp_path / "broken_metrics" / "config.json").write_text(
+        json.dumps(resolve_config("gcsl", "push", "0.5-0.5", 0, "smoke").to_dict())
+    )
+    (tmp_path / "broken_metrics" / "metrics.jsonl").write_bytes(b'{"kind": "eval", \xff\xfe broken\n')
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        assert states(app) == {
+            "amlag_reach_0.1-0.9_s0": "cancelled",
+            "broken_metrics": "unreadable",
+            "broken_run": "unreadable",
+            "gcsl_reach_0.1-0.9_s0": "failed",
+            "gofar_reach_0.1-0.9_s0": "interrupted",
+            "rbsl_reach_0.1-0.9_s0": "done",
+            "rbsl_reach_0.1-0.9_s1": "done",
+            "wgcsl_reach_0.1-0.9_s0": "done",
+            "wgcsl_reach_0.1-0.9_s1": "done",
+        }
+        row = {r.key: r for r in app.rows}
+        assert "config.json: unreadable (JSONDecodeError)" in str(row["broken_run"].error)
+        assert "metrics.jsonl: unreadable" in str(row["broken_metrics"].error)
+        assert (row["rbsl_reach_0.1-0.9_s0"].success, row["rbsl_reach_0.1-0.9_s0"].cost) == (0.85, 3.5)
+        assert row["gofar_reach_0.1-0.9_s0"].eval_label == "cycle 4"
+        # the highlighted run's error line is shown under the table
+        table = app.screen.query_one("#runs", DataTable)
+        table.move_cursor(row=table_keys(app).index("gcsl_reach_0.1-0.9_s0"))
+        await pilot.pause()
+        assert "DatasetError: datasets/reach_expert.npz" in str(app.screen.query_one("#info", Static).render())
+        # opening an unreadable run shows its error, and the app goes on
+        table.move_cursor(row=table_keys(app).index("broken_run"))
+        await pilot.press("enter")
+        await settle(pilot)
+        assert isinstance(app.screen, DetailScreen)
+        assert "not a valid run config" in str(app.screen.query_one("#results", Static).render())
+        await pilot.press("escape")
+        assert isinstance(app.screen, RunsScreen)
+
+
+async def test_filter_and_sort(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = app.screen
+        screen.query_one("#algo", Select).value = "wgcsl"
+        await settle(pilot)
+        assert table_keys(app) == ["wgcsl_reach_0.1-0.9_s0", "wgcsl_reach_0.1-0.9_s1"]
+        await pilot.press("escape")  # clears the filters
+        screen.query_one("#state", Select).value = "done"
+        await settle(pilot)
+        assert len(table_keys(app)) == 4
+        await pilot.press("escape", "slash", *"s1")  # free text
+        await settle(pilot)
+        assert table_keys(app) == ["rbsl_reach_0.1-0.9_s1", "wgcsl_reach_0.1-0.9_s1"]
+        await pilot.press("enter", "escape")
+        assert screen.query_one("#text", Input).value == ""
+        screen.query_one("#task", Select).value = "push"
+        await settle(pilot)
+        assert table_keys(app) == []
+        await pilot.press("escape")
+        # sort by success, highest last; then reversed
+        assert isinstance(screen, RunsScreen)
+        screen.sort_key = "success"
+        screen._resort()
+        await pilot.pause()
+        keys = table_keys(app)
+        assert keys[-1] == "rbsl_reach_0.1-0.9_s0" and keys[-2] == "wgcsl_reach_0.1-0.9_s1"  # 0.85, then 0.84
+        await pilot.press("O")
+        assert table_keys(app)[0] == "rbsl_reach_0.1-0.9_s0"
+        await pilot.press("o")  # next column: cost
+        assert screen.sort_key == "cost"
+        assert table_keys(app)[0] == "rbsl_reach_0.1-0.9_s1"  # the lowest cost return, 3.0
+
+
+async def test_bad_form_input_gives_inline_messages_and_launches_nothing(tmp_path: Path) -> None:
+    app = RbslApp(tmp_path / "runs", refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n")
+        await settle(pilot)
+        assert isinstance(app.screen, NewRunScreen)
+        await fill_form(pilot, algos="rbsl,nope", tasks="mars", mixes="0.7-0.7", seeds="1,x", sets="hidden=0 bogus=1")
+        assert error_of(app, "algos") == "unknown algorithm 'nope'; valid: gcsl, wgcsl, gofar, amlag, rbsl"
+        assert error_of(app, "tasks").startswith("unknown task 'mars'")
+        assert "0.7-0.7" in error_of(app, "mixes")
+        assert error_of(app, "seeds") == "--seeds expects comma-separated whole numbers, got '1,x'"
+        assert error_of(app, "sets").startswith("--set 'bogus=1': expected FIELD=VALUE with a config field")
+        await fill_form(pilot, sets="hidden=0")
+        assert error_of(app, "sets") == "hidden must be a positive integer, got 0"
+        app.screen.query_one("#limit", Input).value = "0"
+        await pilot.press("ctrl+l")
+        await settle(pilot)
+        assert error_of(app, "limit") == "expected a number >= 1, got '0'"
+        assert isinstance(app.screen, NewRunScreen)  # still on the form
+        assert app.launcher.jobs == []
+        assert not (tmp_path / "runs").exists()
+        # fixing every field clears every message
+        await fill_form(pilot, algos="gcsl", tasks="reach", mixes="0.5-0.5", seeds="0", sets="", preset="smoke")
+        app.screen.query_one("#limit", Input).value = "1"
+        await settle(pilot)
+        assert all(error_of(app, n) == "" for n in ("algos", "tasks", "mixes", "seeds", "sets", "limit", "plan"))
+        assert "1 run: 1 new" in str(app.screen.query_one("#preview", Static).render())
+
+
+async def test_launch_a_smoke_grid_from_the_form_and_see_it_done(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    make_run(root, "gcsl", 1, mix="0.5-0.5")  # finished already: skipped, not rerun
+    app = RbslApp(root, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n")
+        await settle(pilot)
+        await fill_form(pilot, algos="gcsl", tasks="reach", mixes="0.5-0.5", seeds="0,1", preset="smoke")
+        preview = str(app.screen.query_one("#preview", Static).render())
+        assert "2 runs: 1 new, 1 finished (skipped)" in preview
+        await pilot.press("ctrl+l")
+        await settle(pilot)
+        assert isinstance(app.screen, RunsScreen)
+        assert [j.run_dir.name for j in app.launcher.jobs] == ["gcsl_reach_0.5-0.5_s0"]
+        await wait_until(pilot, lambda: states(app).get("gcsl_reach_0.5-0.5_s0") == "running")
+        await wait_until(pilot, lambda: states(app).get("gcsl_reach_0.5-0.5_s0") == "done")
+        run_dir = root / "gcsl_reach_0.5-0.5_s0"
+        assert read_state(run_dir).state == "done"
+        assert json.loads((run_dir / "summary.json").read_text())["seed"] == 0
+        log = (root / ".rbsl-tui" / "logs" / "gcsl_reach_0.5-0.5_s0.log").read_text()
+        assert log.startswith("$ rbsl-lab train --algo gcsl --task reach --mix 0.5-0.5 --seed 0 --preset smoke")
+        assert f"run directory: {run_dir}" in log
+        await pilot.pause(0.3)
+        row = next(r for r in app.rows if r.key == "gcsl_reach_0.5-0.5_s0")
+        assert (row.progress, row.eval_label) == (1.0, "final")
+        # a grid that only names finished runs launches nothing
+        await pilot.press("n")
+        await settle(pilot)
+        await fill_form(pilot, algos="gcsl", tasks="reach", mixes="0.5-0.5", seeds="0,1", preset="smoke")
+        assert "2 runs: 2 finished (skipped)" in str(app.screen.query_one("#preview", Static).render())
+
+
+async def test_cancel_a_running_run_from_the_table(tmp_path: Path) -> None:
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n")
+        await settle(pilot)
+        await fill_form(pilot, algos="gcsl", mixes="0.5-0.5", preset="smoke", sets="cycles=100000 eval_every=50")
+        await pilot.press("ctrl+l")
+        await settle(pilot)
+        key = "gcsl_reach_0.5-0.5_s0"
+        await wait_until(pilot, lambda: read_state(tmp_path / key).cycle > 10 if (tmp_path / key).exists() else False)
+        await wait_until(pilot, lambda: any(r.key == key and r.state == "running" and not r.starting for r in app.rows))
+        await pilot.press("c")
+        await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=30)
+        job = app.launcher.jobs[0]
+        assert job.proc is not None and job.proc.wait(timeout=30) == 143
+        st = read_state(tmp_path / key)
+        assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
+        assert "cancelled (SIGTERM); the run can be resumed" in job.log.read_text()
+
+
+async def test_resume_an_interrupted_run(tmp_path: Path, one_torch_thread: None) -> None:
+    cfg = resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke")
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "w", stop_after=4)
+    assert read_state(tmp_path / "w").state == "interrupted"
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        assert states(app) == {"w": "interrupted"}
+        await pilot.press("r")
+        await wait_until(pilot, lambda: states(app)["w"] == "done")
+        assert app.launcher.jobs[0].argv[:3] == ["train", "--resume", str(tmp_path / "w")]
+        assert read_state(tmp_path / "w").record["command"] == "resume"
+        await pilot.press("r")  # a finished run is not resumed again
+        assert len(app.launcher.jobs) == 1
+
+
+async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path: Path) -> None:
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=1)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("n")
+        await settle(pilot)
+        await fill_form(pilot, algos="gcsl", mixes="0.5-0.5", seeds="0,1,2", preset="smoke", sets="cycles=100000")
+        app.screen.query_one("#limit", Input).value = "1"
+        await pilot.press("ctrl+l")
+        await settle(pilot)
+        await wait_until(pilot, lambda: len(app.launcher.active()) == 1)
+        await pilot.pause(0.3)
+        assert sorted(states(app).values()) == ["queued", "queued", "running"]
+        assert len(app.launcher.active()) == 1
+        table = app.screen.query_one("#runs", DataTable)
+        queued = next(r.key for r in app.rows if r.state == "queued")
+        table.move_cursor(row=table_keys(app).index(queued))
+        await pilot.press("c")
+        await pilot.pause(0.3)
+        assert queued not in states(app)
+        for job in app.launcher.active():
+            assert job.proc is not None
+            job.proc.terminate()
+            job.proc.wait(timeout=30)
+        app.launcher.jobs.clear()
+
+
+async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await pilot.press("s")
+        await settle(pilot)
+        screen = app.screen
+        assert isinstance(screen, SummaryScreen)
+        table = screen.query_one("#table", DataTable)
+        cells = aggregate(collect(tmp_path))
+        assert table.row_count == len(cells) == 2
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        by_algo = {r[2]: r for r in rows}
+        rb = next(c for c in cells if c.algo == "rbsl")
+        assert by_algo["RbSL"][5].startswith(f"{rb.success_mean:.3f} ± {rb.success_std:.3f}")
+        assert by_algo["RbSL"][6] == f"{rb.cost_mean:.2f} ± {rb.cost_std:.2f} ▼"  # the lowest cost
+        wg = next(c for c in cells if c.algo == "wgcsl")
+        best = "RbSL" if rb.success_mean > wg.success_mean else "WGCSL"
+        assert [name for name, r in by_algo.items() if r[5].endswith("▲")] == [best]  # the best success
+        assert by_algo["RbSL"][8] == "1.000"  # the paper's ReachObstacle 0.1-0.9
+        assert "final evaluation" in str(screen.query_one("#which", Static).render())
+        await pilot.press("m", "x")
+        assert (tmp_path / "table_final.md").read_text() == to_markdown(summary_rows(tmp_path), "final")
+        exported = list(csv.DictReader(io.StringIO((tmp_path / "table_final.csv").read_text())))
+        assert [(r["algo"], float(r["success_mean"])) for r in exported] == [
+            ("rbsl", pytest.approx(rb.success_mean)), ("wgcsl", pytest.approx(wg.success_mean))
+        ]  # fmt: skip
+        assert (tmp_path / "table_final.csv").read_text() == to_csv(summary_rows(tmp_path), "final")
+        await pilot.press("b")
+        await settle(pilot)
+        assert "best periodic evaluation" in str(screen.query_one("#which", Static).render())
+        best = aggregate(collect(tmp_path), "best")
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        assert rows[0][5].startswith(f"{best[0].success_mean:.3f}")
+
+
+async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_thread: None) -> None:
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", preset="smoke", eval_every=2)
+    train(cfg, tmp_path / "r")
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await pilot.press("enter")
+        await settle(pilot)
+        screen = app.screen
+        assert isinstance(screen, DetailScreen)
+        from rbsl_lab.results import learning_curve
+
+        curve = learning_curve(tmp_path / "r")
+        shares = screen.query_one("#shares")
+        costs = screen.query_one("#costs")
+        assert [s.name for s in shares.series] == ["success", "progress", "pi_r share"]  # type: ignore[attr-defined]
+        assert costs.series[0].xs == tuple(float(p["cycle"]) for p in curve)  # type: ignore[attr-defined]
+        assert costs.series[0].ys == tuple(p["eval/cost_return"] for p in curve)  # type: ignore[attr-defined]
+        assert costs.hlines[0].y == cfg.cost_limit  # type: ignore[attr-defined]
+        assert screen.query_one("#evals", DataTable).row_count == len(curve) == 3
+        await pilot.press("2")
+        cfg_table = screen.query_one("#cfg", DataTable)
+        values = {str(cfg_table.get_row_at(i)[0]): str(cfg_table.get_row_at(i)[2]) for i in range(cfg_table.row_count)}
+        assert values["eval_every"] == "--set" and values["hidden"] == ""
+        await pilot.press("3")
+        assert "metrics.jsonl" in str(screen.query_one("#logtext", Static).render())
+        # evaluate with another limit: a bad limit is refused inline, then it runs
+        await pilot.press("e")
+        await pilot.pause()
+        assert isinstance(app.screen, EvalScreen)
+        app.screen.query_one("#episodes", Input).value = "2"
+        app.screen.query_one("#limit", Input).value = "-1"
+        await pilot.click("#go")
+        await pilot.pause()
+        assert str(app.screen.query_one("#limit-error", Label).render()) == "--limit must be >= 0, got -1"
+        app.screen.query_one("#limit", Input).value = "0.5"
+        await pilot.click("#go")
+        await pilot.pause()
+        assert app.screen is screen
+        await wait_until(pilot, lambda: "final (cycle 6)" in str(screen.query_one("#results", Static).render()))
+        assert "eval 2 ep, l=0.5:" in str(screen.query_one("#results", Static).render())
+        assert (tmp_path / "r" / "evals" / "eval_final_2_limit0.5.npz").exists()
+        # render: the path, or the command's error line in a build without 'rbsl-lab render'
+        await pilot.press("v")
+        await wait_until(pilot, lambda: "render" in str(screen.query_one("#results", Static).render()).split("\n")[-1])
+        await settle(pilot)
+        last = str(screen.query_one("#results", Static).render()).splitlines()[-1]
+        from rbsl_lab.cli import build_parser
+
+        has_render = "render" in build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+        if has_render:
+            assert last.startswith("3-D rollout written:") and (tmp_path / "r" / "renders" / "final.html").exists()
+        else:
+            assert last.startswith("render: rbsl-lab: error: argument command: invalid choice: 'render'")
+
+
+async def test_quit_with_runs_active_asks_keep_or_stop(tmp_path: Path) -> None:
+    sleepers = [subprocess.Popen(["sleep", "60"], start_new_session=True) for _ in range(2)]
+    try:
+        for i, s in enumerate(sleepers):
+            make_run(tmp_path, "gcsl", i, "running", pid=s.pid, pid_start=process_start_time(s.pid))
+        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+        async with app.run_test(size=SIZE) as pilot:  # reattached: the runs of another session
+            await settle(pilot)
+            assert sorted(states(app).values()) == ["running", "running"]
+            await pilot.press("ctrl+q")
+            await pilot.pause()
+            assert isinstance(app.screen, QuitScreen)
+            await pilot.press("escape")
+            assert isinstance(app.screen, RunsScreen)
+            await pilot.press("ctrl+q", "k")
+            await pilot.pause()
+        assert app.return_code == 0
+        assert all(s.poll() is None for s in sleepers)  # kept running
+        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+        async with app.run_test(size=SIZE) as pilot:
+            await settle(pilot)
+            await pilot.press("ctrl+q", "s")
+            await pilot.pause()
+        assert [s.wait(timeout=10) for s in sleepers] == [-15, -15]  # stopped with SIGTERM
+    finally:
+        for s in sleepers:
+            s.kill()
+            s.wait()
+
+
+async def test_datasets_screen_lists_cards(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    shipped = make_datasets(tmp_path / "shipped")
+    local = make_datasets(tmp_path / "mine")
+    monkeypatch.setenv("RBSL_LAB_DATASETS", str(shipped))
+    monkeypatch.chdir(tmp_path)
+    app = RbslApp(tmp_path / "runs", refresh_interval=0.1, limit=2, data_dir=local)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("d")
+        await settle(pilot)
+        screen = app.screen
+        assert isinstance(screen, DatasetsScreen)
+        table = screen.query_one(DataTable)
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        assert [(r[0], r[1]) for r in rows] == [
+            ("shipped", "orphan.npz"), ("shipped", "reach_expert.npz"), ("shipped", "reach_random.npz"),
+            ("local", "orphan.npz"), ("local", "reach_expert.npz"), ("local", "reach_random.npz"),
+        ]  # fmt: skip
+        assert rows[0][2] == "no readable card"
+        assert rows[1][2:6] == ["reach", "expert", "500", "0.980"]
+        table.move_cursor(row=1)
+        await pilot.pause()
+        card = str(screen.query_one("#card", Static).render())
+        assert card.startswith(str(shipped / "reach_expert.npz")) and "success_rate: 0.98" in card
+
+
+async def test_help_and_palette_cover_every_action(tmp_path: Path) -> None:
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("f1")
+        assert isinstance(app.screen, HelpScreen)
+        await pilot.press("escape")
+        titles = {c.title for c in app.get_system_commands(app.screen)}
+        wanted = ["New run or grid", "Cancel run", "Resume run", "Evaluate run", "Render 3-D rollout"]
+        wanted += ["Summary (Table I)", "Datasets", "Export Markdown", "Export CSV", "Filter runs", "Help"]
+        assert set(wanted) <= titles
+        # every palette entry reaches an action of some screen (or says it is not available here)
+        screens = [RunsScreen, DetailScreen, SummaryScreen, NewRunScreen]
+        names = {"new_run", "open_run", "cancel_run", "resume_run", "evaluate", "render", "summary", "datasets",
+                 "toggle_which", "export_markdown", "export_csv", "focus_filter", "sort_next", "refresh"}  # fmt: skip
+        assert all(any(hasattr(s, f"action_{n}") for s in screens) for n in names)
+        await pilot.press("ctrl+p")
+        await pilot.pause()
+        await pilot.press(*"summary", "enter")
+        await settle(pilot)
+        assert isinstance(app.screen, SummaryScreen)

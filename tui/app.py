@@ -1,0 +1,250 @@
+"""``rbsl-lab tui``: launch, watch and compare training runs from a terminal.
+
+The app is small: it owns the runs root, the scanner that reads the run directories, the queue
+that starts runs as subprocesses, and a timer that refreshes everything; each screen lives in
+``screens/`` with its ``.tcss`` beside it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, ClassVar
+
+from textual import work
+from textual.app import App, SystemCommand
+from textual.binding import Binding, BindingType
+from textual.css.query import NoMatches
+from textual.message import Message
+from textual.screen import Screen
+
+from rbsl_lab.run_state import RunLockedError, cancel_run
+
+from .launcher import Job, Launcher
+from .model import RunRow, RunScanner
+from .screens.dialogs import QuitScreen
+from .screens.help import HelpScreen
+from .screens.runs import RunsScreen
+
+
+@dataclass
+class RunsScanned(Message):
+    """A scan of the runs root finished (posted by the scan worker)."""
+
+    rows: list[RunRow]
+
+
+def _placeholder(job: Job, state: str, error: str | None = None) -> RunRow:
+    """A row for a job whose directory does not exist yet (queued, or failed before it)."""
+    args = dict(zip(job.argv[1::2], job.argv[2::2], strict=False)) if job.kind == "train" else {}
+    return RunRow(
+        key=job.run_dir.name, path=job.run_dir, algo=args.get("--algo", "?"), task=args.get("--task", "?"),
+        mix=args.get("--mix", "?"), seed=int(args.get("--seed", -1)), preset=args.get("--preset", "?"),
+        variant=args.get("--variant", "?"), state=state, error=error,
+    )  # fmt: skip
+
+
+def merge_jobs(rows: list[RunRow], launcher: Launcher, root: Path) -> list[RunRow]:
+    """The scanned rows with the app's own queue laid over them.
+
+    A queued job shows as ``queued``; a started one whose process is alive but whose directory
+    does not say ``running`` yet (Python is still importing) as ``running`` and ``starting``; one
+    that exited with an error before writing its directory as ``failed`` with its last log line.
+    """
+    by_path = {r.path: r for r in rows}
+    order = [r.path for r in rows]
+    latest: dict[Path, Job] = {}
+    for job in launcher.jobs:
+        latest[job.run_dir] = job
+    for path, job in latest.items():
+        row = by_path.get(path)
+        key = str(path.relative_to(root)) if path.is_relative_to(root) else str(path)
+        state = job.state
+        if state == "queued":
+            by_path[path] = replace(row or _placeholder(job, "queued"), state="queued", key=key)
+        elif state == "active" and (row is None or row.state != "running"):
+            by_path[path] = replace(row or _placeholder(job, "running"), state="running", starting=True, key=key)
+        elif state == "exited" and row is None and job.error_line() is not None:
+            by_path[path] = replace(_placeholder(job, "failed", job.error_line()), key=key)
+        if path not in order and path in by_path:
+            order.append(path)
+    return [by_path[p] for p in order]
+
+
+class RbslApp(App[None]):
+    """The rbsl-lab terminal app.
+
+    Args:
+        root: Folder holding the run directories (created when the first run starts).
+        refresh_interval: Seconds between rescans of the root (tests use a short one).
+        limit: Runs at once (default: the machine's cores).
+        data_dir: ``--data-dir`` for the runs it starts (default: the shipped datasets).
+    """
+
+    CSS_PATH = "app.tcss"
+    TITLE = "rbsl-lab"
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("ctrl+q", "quit", "Quit", priority=True),
+        Binding("f1", "help", "Help"),
+        Binding("question_mark", "help", "Help", show=False),
+    ]
+
+    def __init__(
+        self,
+        root: Path,
+        refresh_interval: float = 1.0,
+        limit: int | None = None,
+        data_dir: Path | None = None,
+    ) -> None:
+        super().__init__()
+        self.root = root
+        self.refresh_interval = refresh_interval
+        self.data_dir = data_dir
+        self.scanner = RunScanner(root)
+        self.launcher = Launcher(root, limit, data_dir)
+        self.rows: list[RunRow] = []
+        self.scans = 0
+        self.sub_title = str(root)
+
+    def on_mount(self) -> None:
+        """Show the runs, then keep them fresh."""
+        self.push_screen(RunsScreen())
+        self.refresh_runs()
+        self.set_interval(self.refresh_interval, self.refresh_runs)
+        self.set_timer(0.5, self._warm_up)
+
+    @work(thread=True, exclusive=True, group="warm", exit_on_error=False)
+    def _warm_up(self) -> None:
+        """Import the library's config rules (torch) off the UI loop, before the form needs them."""
+        import rbsl_lab.algos.config
+        import rbsl_lab.sweep  # noqa: F401
+
+    def refresh_runs(self) -> None:
+        """Rescan the root in a thread (a scan still in progress is left to finish)."""
+        self.launcher.reap()
+        self._scan()
+
+    @work(thread=True, exclusive=True, group="scan", exit_on_error=False)
+    def _scan(self) -> None:
+        self.post_message(RunsScanned(self.scanner.scan()))
+
+    def on_runs_scanned(self, message: RunsScanned) -> None:
+        """Lay the queue over the scan, start queued runs with free slots, tell the screens."""
+        mine = {j.run_dir for j in self.launcher.active()}
+        elsewhere = sum(r.state == "running" and r.path not in mine for r in message.rows)
+        started = self.launcher.pump(elsewhere)
+        self.rows = merge_jobs(message.rows, self.launcher, self.root)
+        self.scans += 1
+        for screen in self.screen_stack:
+            updated = getattr(screen, "runs_updated", None)
+            if updated is not None:
+                try:
+                    updated(self.rows)
+                except NoMatches:  # a screen still composing: its on_mount reads the rows itself
+                    pass
+        if started:
+            self.set_timer(0.05, self.refresh_runs)
+
+    def row(self, path: Path) -> RunRow | None:
+        """The latest row of a run directory."""
+        return next((r for r in self.rows if r.path == path), None)
+
+    # actions shared by the screens -------------------------------------------------------
+    def cancel(self, row: RunRow) -> None:
+        """Cancel a run: drop it from the queue, or send its owner SIGTERM (it ends ``cancelled``)."""
+        if self.launcher.drop_queued(row.path):
+            self.notify(f"{row.key}: taken off the queue")
+        elif row.state == "running":
+            job = self.launcher.job_for(row.path)
+            try:
+                pid = cancel_run(row.path)
+            except RunLockedError:
+                if job is None or job.proc is None or job.state != "active":
+                    self.notify(f"{row.key}: not running", severity="warning")
+                    return
+                job.proc.terminate()  # still starting: it has not claimed the directory yet
+                pid = job.proc.pid
+            self.notify(f"{row.key}: cancelling (SIGTERM to process {pid}); it can be resumed")
+        else:
+            self.notify(f"{row.key}: {row.state}, nothing to cancel", severity="warning")
+        self.refresh_runs()
+
+    def resume(self, row: RunRow) -> None:
+        """Queue ``rbsl-lab train --resume`` for a cancelled, interrupted or failed run."""
+        if row.state not in ("cancelled", "interrupted", "failed") or not (row.path / "config.json").exists():
+            self.notify(f"{row.key}: {row.state}, nothing to resume", severity="warning")
+            return
+        self.launcher.submit_resume(row.path)
+        self.notify(f"{row.key}: resume queued")
+        self.refresh_runs()
+
+    def active_runs(self) -> list[RunRow]:
+        """Runs running under the root (the app's and others')."""
+        return [r for r in self.rows if r.state == "running"]
+
+    async def action_quit(self) -> None:
+        """Quit; with runs active, first ask whether to keep them running or stop them."""
+        active, queued = self.active_runs(), self.launcher.queued()
+        if not active and not queued:
+            self.exit()
+            return
+
+        def decided(choice: str | None) -> None:
+            if choice == "stop":
+                self.launcher.jobs = [j for j in self.launcher.jobs if j.proc is not None]
+                for r in active:
+                    try:
+                        cancel_run(r.path)
+                    except RunLockedError:
+                        job = self.launcher.job_for(r.path)
+                        if job is not None and job.proc is not None and job.state == "active":
+                            os.killpg(job.proc.pid, signal.SIGTERM)
+                self.exit()
+            elif choice == "keep":
+                self.exit()
+
+        self.push_screen(QuitScreen(len(active), len(queued)), decided)
+
+    def action_help(self) -> None:
+        """Show the keys and what the states mean."""
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(HelpScreen())
+
+    def _screen_action(self, name: str) -> None:
+        """Run ``action_<name>`` of the topmost screen that has it (the palette's entries)."""
+        for screen in reversed(self.screen_stack):
+            method = getattr(screen, f"action_{name}", None)
+            if method is not None:
+                method()
+                return
+        self.notify(f"{name.replace('_', ' ')}: not available here", severity="warning")
+
+    def get_system_commands(self, screen: Screen[Any]) -> Iterable[SystemCommand]:
+        """The palette (ctrl+p): every action of every screen, plus Textual's own."""
+        yield from super().get_system_commands(screen)
+        entries = [
+            ("New run or grid", "Open the new-run form", "new_run"),
+            ("Open run", "The highlighted run's curves, config and log", "open_run"),
+            ("Cancel run", "Cancel the highlighted run (SIGTERM; resumable)", "cancel_run"),
+            ("Resume run", "Resume the highlighted cancelled, interrupted or failed run", "resume_run"),
+            ("Evaluate run", "Evaluate the run's checkpoints, with another limit if you like", "evaluate"),
+            ("Render 3-D rollout", "Write the run's final episodes as a 3-D HTML page", "render"),
+            ("Summary (Table I)", "Finished runs in the paper's Table I layout", "summary"),
+            ("Datasets", "The shipped and local datasets with their cards", "datasets"),
+            ("Toggle final/best evaluation", "Summary: final or best periodic evaluation", "toggle_which"),
+            ("Export Markdown", "Summary: write the table as Markdown", "export_markdown"),
+            ("Export CSV", "Summary: write the table as CSV", "export_csv"),
+            ("Filter runs", "Focus the free-text filter", "focus_filter"),
+            ("Sort runs", "Sort the runs by the next column", "sort_next"),
+            ("Refresh", "Rescan the runs root now", "refresh"),
+        ]
+        for title, help_text, name in entries:
+            yield SystemCommand(title, help_text, lambda n=name: self._screen_action(n))
+        yield SystemCommand("Help", "Keys and states", self.action_help)
+
+    def action_refresh(self) -> None:
+        """Rescan now."""
+        self.refresh_runs()

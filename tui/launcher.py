@@ -1,0 +1,159 @@
+"""The app's queue of runs: subprocesses of the same command line, at most ``limit`` at a time.
+
+Pure Python (no Textual). Every run is ``python -m rbsl_lab.cli train ...`` (or ``train
+--resume DIR``) in its own session (``start_new_session=True``), so it outlives the app; its
+output goes to ``<root>/.rbsl-tui/logs/<run>.log``. The run writes its own directory, state
+file included (``rbsl_lab.run_state``); the app only reads it. **Queued runs live only in the
+app's memory**: quitting the app drops them (it says so first), nothing about them is on disk.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .model import APP_DIR
+
+
+@dataclass
+class Job:
+    """One queued or started run.
+
+    Attributes:
+        run_dir: Its run directory.
+        argv: The command line after ``python -m rbsl_lab.cli``.
+        kind: ``train`` or ``resume``.
+        log: Where its output goes.
+        proc: Its process once started.
+        queued_at: When it was queued.
+    """
+
+    run_dir: Path
+    argv: list[str]
+    kind: str
+    log: Path
+    proc: subprocess.Popen[bytes] | None = None
+    queued_at: float = field(default_factory=time.time)
+
+    @property
+    def state(self) -> str:
+        """``queued``, ``active`` or ``exited``."""
+        if self.proc is None:
+            return "queued"
+        return "active" if self.proc.poll() is None else "exited"
+
+    def error_line(self) -> str | None:
+        """The last line of the log of a process that exited with an error (``None`` otherwise)."""
+        if self.proc is None or self.proc.poll() in (None, 0):
+            return None
+        try:
+            lines = [ln for ln in self.log.read_text(errors="replace").splitlines() if ln.strip()]
+        except OSError:
+            lines = []
+        return lines[-1] if lines else f"exited with code {self.proc.returncode}"
+
+
+def log_path(root: Path, run_dir: Path) -> Path:
+    """The log file of a run the app starts (its path relative to the root, slashes as ``__``)."""
+    rel = run_dir.relative_to(root) if run_dir.is_relative_to(root) else Path(run_dir.name)
+    return root / APP_DIR / "logs" / (str(rel).replace(os.sep, "__") + ".log")
+
+
+def default_limit() -> int:
+    """The default number of runs at once: the machine's cores."""
+    return os.cpu_count() or 1
+
+
+class Launcher:
+    """A FIFO queue of :class:`Job` s, started while fewer than ``limit`` runs are active.
+
+    Args:
+        root: The runs root (for the logs).
+        limit: Runs at once (active runs the app did not start count too: see :meth:`pump`).
+        data_dir: ``--data-dir`` passed to every training run (default: the shipped datasets).
+    """
+
+    def __init__(self, root: Path, limit: int | None = None, data_dir: Path | None = None) -> None:
+        self.root = root
+        self.limit = limit or default_limit()
+        self.data_dir = data_dir
+        self.jobs: list[Job] = []
+
+    def submit(self, run_dir: Path, argv: list[str], kind: str) -> Job:
+        """Queue a run (started by the next :meth:`pump` with a free slot)."""
+        job = Job(run_dir, argv, kind, log_path(self.root, run_dir))
+        self.jobs.append(job)
+        return job
+
+    def submit_resume(self, run_dir: Path) -> Job:
+        """Queue ``rbsl-lab train --resume run_dir``."""
+        argv = ["train", "--resume", str(run_dir)]
+        if self.data_dir is not None:
+            argv += ["--data-dir", str(self.data_dir)]
+        return self.submit(run_dir, argv, "resume")
+
+    def job_for(self, run_dir: Path) -> Job | None:
+        """The latest job of ``run_dir``, if the app queued or started one."""
+        for job in reversed(self.jobs):
+            if job.run_dir == run_dir:
+                return job
+        return None
+
+    def queued(self) -> list[Job]:
+        """Jobs not started yet, in queue order."""
+        return [j for j in self.jobs if j.proc is None]
+
+    def active(self) -> list[Job]:
+        """Jobs whose process is alive."""
+        return [j for j in self.jobs if j.state == "active"]
+
+    def pump(self, running_elsewhere: int = 0) -> list[Job]:
+        """Start queued jobs while slots are free; returns those started.
+
+        Args:
+            running_elsewhere: Runs active under the root that the app did not start (another
+                app, a sweep, an earlier session of this app); they take slots too.
+        """
+        started = []
+        free = self.limit - len(self.active()) - running_elsewhere
+        for job in self.queued():
+            if free <= 0:
+                break
+            self.start(job)
+            started.append(job)
+            free -= 1
+        return started
+
+    def start(self, job: Job) -> None:
+        """Start ``job``'s process now (its output appended to its log)."""
+        job.log.parent.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        with job.log.open("ab") as log:
+            log.write(f"$ rbsl-lab {' '.join(job.argv)}\n".encode())
+            log.flush()
+            job.proc = subprocess.Popen(
+                [sys.executable, "-m", "rbsl_lab.cli", *job.argv],
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                env=env,
+            )
+
+    def drop_queued(self, run_dir: Path) -> bool:
+        """Remove ``run_dir``'s queued job; whether there was one."""
+        for job in self.queued():
+            if job.run_dir == run_dir:
+                self.jobs.remove(job)
+                return True
+        return False
+
+    def reap(self) -> None:
+        """Collect exited processes (no zombies; their jobs stay, for their error lines)."""
+        for job in self.jobs:
+            if job.proc is not None:
+                job.proc.poll()

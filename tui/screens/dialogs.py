@@ -1,0 +1,135 @@
+"""Small modal dialogs: quitting with runs active, evaluating a run with another limit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, Checkbox, Input, Label, Static
+
+
+class QuitScreen(ModalScreen[str | None]):
+    """Runs are active: keep them running after the app quits, or stop them (SIGTERM)."""
+
+    CSS_PATH = "dialogs.tcss"
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("k", "choose('keep')", "Keep running"),
+        Binding("s", "choose('stop')", "Stop them"),
+        Binding("escape", "choose(None)", "Back"),
+    ]
+
+    def __init__(self, active: int, queued: int) -> None:
+        super().__init__()
+        self.active, self.queued = active, queued
+
+    def compose(self) -> ComposeResult:
+        """The question and three buttons."""
+        runs = f"{self.active} run{'s' * (self.active != 1)} running"
+        queue = (
+            f"\n{self.queued} queued run{'s' * (self.queued != 1)} not started yet: the queue lives in the app "
+            "and is dropped when it quits."
+            if self.queued
+            else ""
+        )
+        with Vertical(classes="dialog"):
+            yield Static(f"[b]Quit with {runs}?[/b]{queue}", classes="question")
+            yield Static(
+                "Keep: they go on in the background; reopen the app to watch them.\n"
+                "Stop: each gets SIGTERM, ends 'cancelled' and can be resumed later.",
+                classes="hint",
+            )
+            with Horizontal(classes="buttons"):
+                yield Button("Keep running (k)", id="keep", variant="primary")
+                yield Button("Stop them (s)", id="stop", variant="error")
+                yield Button("Back (esc)", id="back")
+
+    @on(Button.Pressed)
+    def _pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(None if event.button.id == "back" else event.button.id)
+
+    def action_choose(self, choice: str | None) -> None:
+        """Close with ``choice``."""
+        self.dismiss(choice)
+
+
+@dataclass(frozen=True)
+class EvalRequest:
+    """What to evaluate.
+
+    Attributes:
+        episodes: Episodes per checkpoint.
+        limit: Constraint limit l for switching (``None``: the run's own).
+        no_recovery: Act with pi_g only.
+    """
+
+    episodes: int
+    limit: float | None
+    no_recovery: bool
+
+
+def check_eval(episodes: str, limit: str) -> tuple[dict[str, str], EvalRequest | None]:
+    """The eval dialog's fields, checked as ``rbsl-lab eval`` checks them."""
+    errors: dict[str, str] = {}
+    n = 0
+    try:
+        n = int(episodes)
+        if n < 1:
+            errors["episodes"] = f"expected a number >= 1, got {n}"
+    except ValueError:
+        errors["episodes"] = f"expected a whole number, got {episodes!r}"
+    lim: float | None = None
+    if limit.strip():
+        try:
+            lim = float(limit)
+            if lim < 0 or lim != lim:
+                errors["limit"] = f"--limit must be >= 0, got {limit}"
+        except ValueError:
+            errors["limit"] = f"expected a number of violations per episode, got {limit!r}"
+    return errors, (None if errors else EvalRequest(n, lim, False))
+
+
+class EvalScreen(ModalScreen[EvalRequest | None]):
+    """Ask for episodes, a limit and pi_g-only; returns an :class:`EvalRequest`."""
+
+    CSS_PATH = "dialogs.tcss"
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "dismiss(None)", "Back")]
+
+    def __init__(self, default_limit: float | None, is_rbsl: bool) -> None:
+        super().__init__()
+        self.default_limit = default_limit
+        self.is_rbsl = is_rbsl
+
+    def compose(self) -> ComposeResult:
+        """Two fields, a checkbox, two buttons."""
+        with Vertical(classes="dialog"):
+            yield Static("[b]Evaluate the run's final and best checkpoints[/b] (rbsl-lab eval)")
+            yield Label("episodes per checkpoint")
+            yield Input("20", id="episodes")
+            yield Label("", id="episodes-error", classes="error")
+            default = "" if self.default_limit is None else f"{self.default_limit:g}"
+            yield Label(f"limit l, violations per episode (empty: the run's own, {default or '-'})")
+            yield Input(default, id="limit")
+            yield Label("", id="limit-error", classes="error")
+            yield Checkbox("pi_g only (no recovery policy)", id="no-recovery", disabled=not self.is_rbsl)
+            with Horizontal(classes="buttons"):
+                yield Button("Evaluate", id="go", variant="primary")
+                yield Button("Back (esc)", id="back")
+
+    @on(Input.Submitted)
+    @on(Button.Pressed, "#go")
+    def _go(self) -> None:
+        errors, req = check_eval(self.query_one("#episodes", Input).value, self.query_one("#limit", Input).value)
+        for name in ("episodes", "limit"):
+            self.query_one(f"#{name}-error", Label).update(errors.get(name, ""))
+        if req is not None:
+            no_rec = self.query_one("#no-recovery", Checkbox).value
+            self.dismiss(EvalRequest(req.episodes, req.limit, no_rec))
+
+    @on(Button.Pressed, "#back")
+    def _back(self) -> None:
+        self.dismiss(None)

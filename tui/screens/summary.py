@@ -1,0 +1,141 @@
+"""The summary screen: Table I's layout over the finished runs, exportable as Markdown and CSV."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+from rich.text import Text
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.message import Message
+from textual.screen import Screen
+from textual.widgets import DataTable, Footer, Header, Static
+
+from ..model import RunRow
+from ..summary_table import HEADERS, SummaryRow, summary_rows, title, to_csv, to_markdown
+
+if TYPE_CHECKING:
+    from ..app import RbslApp
+
+
+class SummaryLoaded(Message):
+    """The table's rows, read in a worker."""
+
+    def __init__(self, rows: list[SummaryRow], which: str) -> None:
+        super().__init__()
+        self.rows, self.which = rows, which
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class SummaryScreen(Screen[None]):
+    """Finished runs grouped by task, mixture, algorithm and variant; mean ± std over seeds."""
+
+    CSS_PATH = "summary.tcss"
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("escape", "app.pop_screen", "Back"),
+        Binding("b", "toggle_which", "Final/best"),
+        Binding("m", "export_markdown", "Export .md"),
+        Binding("x", "export_csv", "Export .csv"),
+    ]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.which = "final"
+        self.table_rows: list[SummaryRow] = []
+        self._done_keys: tuple[str, ...] | None = None
+
+    @property
+    def rbsl(self) -> RbslApp:
+        """The app, typed."""
+        return self.app  # type: ignore[return-value]
+
+    def compose(self) -> ComposeResult:
+        """Which evaluation, the table, the legend."""
+        yield Header()
+        yield Static(id="which")
+        yield DataTable(id="table", cursor_type="row", zebra_stripes=True)
+        yield Static(id="legend")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        """Columns, then the first read."""
+        table = self.query_one(DataTable)
+        for h in HEADERS:
+            table.add_column(h, key=h)
+        self.runs_updated(self.rbsl.rows)
+
+    def runs_updated(self, rows: list[RunRow]) -> None:
+        """Re-read when the set of finished runs changed."""
+        keys = tuple(sorted(r.key for r in rows if r.state == "done"))
+        if keys != self._done_keys:
+            self._done_keys = keys
+            self._read_table()
+
+    @work(thread=True, exclusive=True, group="summary", exit_on_error=False)
+    def _read_table(self) -> None:
+        which = self.which
+        self.post_message(SummaryLoaded(summary_rows(self.rbsl.root, which), which))
+
+    def on_summary_loaded(self, message: SummaryLoaded) -> None:
+        """Fill the table, marking the best success and the lowest cost of each block."""
+        if message.which != self.which:
+            return
+        self.table_rows = message.rows
+        table = self.query_one(DataTable)
+        table.clear()
+        last_block = None
+        for r in message.rows:
+            texts = list(r.texts())
+            block = (r.cell.task, r.cell.mix)
+            cells: list[str | Text] = list(texts)
+            if block == last_block:
+                cells[0], cells[1] = "", ""
+            last_block = block
+            cells[5] = Text(texts[5] + (" ▲" if r.best_success else "  "), style="bold green" if r.best_success else "")
+            cells[6] = Text(texts[6] + (" ▼" if r.lowest_cost else "  "), style="bold cyan" if r.lowest_cost else "")
+            cells[8] = Text(texts[8], style="dim")
+            cells[9] = Text(texts[9], style="dim")
+            table.add_row(*cells)
+        n_runs = len(self._done_keys or ())
+        head = Text(title(self.which), style="bold").append(
+            f"   {n_runs} finished run{'s' * (n_runs != 1)}, {len(message.rows)} cells", style="dim"
+        )
+        self.query_one("#which", Static).update(head)
+        legend = Text("mean ± std over seeds (population std, as the paper).  ")
+        legend.append("▲ best success", style="bold green").append(" and ")
+        legend.append("▼ lowest cost return", style="bold cyan").append(" of each task and mixture.  ")
+        legend.append("paper: the paper's Table I (5 seeds).", style="dim")
+        if not message.rows:
+            legend = Text("no finished run under the root yet (a run is finished when it has summary.json)")
+        self.query_one("#legend", Static).update(legend)
+
+    def action_toggle_which(self) -> None:
+        """Switch between the final and the best periodic evaluation."""
+        self.which = "best" if self.which == "final" else "final"
+        self._read_table()
+
+    def _export(self, suffix: str, text: str) -> None:
+        if not self.table_rows:
+            self.notify("nothing to export: no finished run yet", severity="warning")
+            return
+        path = self.rbsl.root / f"table_{self.which}.{suffix}"
+        write_atomic(path, text)
+        self.notify(f"written: {path}")
+
+    def action_export_markdown(self) -> None:
+        """Write ``<root>/table_<which>.md``."""
+        self._export("md", to_markdown(self.table_rows, self.which))
+
+    def action_export_csv(self) -> None:
+        """Write ``<root>/table_<which>.csv``."""
+        self._export("csv", to_csv(self.table_rows, self.which))
