@@ -27,7 +27,8 @@ class SummaryRow:
     Attributes:
         cell: Our numbers.
         paper: The paper's (``None`` where the paper has no such cell, e.g. the release variant).
-        best_success: Highest mean success of its (task, mixture) block.
+        best_success: Highest mean success of its (task, mixture) block (ties all marked; a block
+            of one cell marks nothing).
         lowest_cost: Lowest mean cost return of its block.
     """
 
@@ -59,16 +60,18 @@ def summary_rows(root: Path, which: str = "final") -> list[SummaryRow]:
     paper = paper_table()
     best_s: dict[tuple[str, str], float] = {}
     low_c: dict[tuple[str, str], float] = {}
+    size: dict[tuple[str, str], int] = {}
     for c in cells:
         k = (c.task, c.mix)
         best_s[k] = max(best_s.get(k, -1.0), c.success_mean)
         low_c[k] = min(low_c.get(k, float("inf")), c.cost_mean)
+        size[k] = size.get(k, 0) + 1
     return [
         SummaryRow(
             c,
             paper.get((c.task, c.mix, c.algo)) if c.variant == "paper" else None,
-            c.success_mean == best_s[(c.task, c.mix)],
-            c.cost_mean == low_c[(c.task, c.mix)],
+            size[(c.task, c.mix)] > 1 and c.success_mean == best_s[(c.task, c.mix)],
+            size[(c.task, c.mix)] > 1 and c.cost_mean == low_c[(c.task, c.mix)],
         )
         for c in cells
     ]

@@ -11,12 +11,16 @@ from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, VerticalScroll
+from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static
 
 if TYPE_CHECKING:
     from ..app import RbslApp
+
+COLUMNS: tuple[str, ...] = ("source", "file", "task", "policy", "episodes", "success", "cost ret", "MB")
+WIDE_AT = 110
 
 
 def dataset_folders(root: Path, data_dir: Path | None) -> list[tuple[str, Path]]:
@@ -68,6 +72,7 @@ class DatasetsScreen(Screen[None]):
     def __init__(self) -> None:
         super().__init__()
         self.rows: list[dict[str, Any]] = []
+        self.narrow = False
 
     @property
     def rbsl(self) -> RbslApp:
@@ -77,7 +82,7 @@ class DatasetsScreen(Screen[None]):
     def compose(self) -> ComposeResult:
         """Table and card."""
         yield Header()
-        with Horizontal():
+        with Horizontal(id="body"):
             yield DataTable(id="datasets", cursor_type="row", zebra_stripes=True)
             with VerticalScroll(id="cardbox"):
                 yield Static(id="card")
@@ -85,11 +90,24 @@ class DatasetsScreen(Screen[None]):
 
     def on_mount(self) -> None:
         """Columns, then the listing."""
-        table = self.query_one(DataTable)
-        for h in ("source", "file", "task", "policy", "episodes", "success", "cost ret", "MB"):
-            table.add_column(h, key=h)
-        table.focus()
+        self._set_columns(self.app.size.width)
+        self.query_one(DataTable).focus()
         self._read_listing()
+
+    def _set_columns(self, width: int) -> None:
+        self.narrow = width < WIDE_AT
+        self.set_class(self.narrow, "narrow")
+        table = self.query_one(DataTable)
+        table.clear(columns=True)
+        for h in COLUMNS:
+            if not (self.narrow and h in ("task", "MB")):
+                table.add_column(h, key=h)
+        self._fill()
+
+    def on_resize(self, event: Resize) -> None:
+        """The card below the table on a narrow terminal, beside it on a wide one."""
+        if (event.size.width < WIDE_AT) != self.narrow:
+            self._set_columns(event.size.width)
 
     @work(thread=True, exclusive=True, group="datasets", exit_on_error=False)
     def _read_listing(self) -> None:
@@ -98,20 +116,24 @@ class DatasetsScreen(Screen[None]):
     def on_datasets_loaded(self, message: DatasetsLoaded) -> None:
         """Fill the table."""
         self.rows = message.rows
+        self._fill()
+
+    def _fill(self) -> None:
         table = self.query_one(DataTable)
         table.clear()
-        for r in message.rows:
+        for r in self.rows:
             if "problem" in r:
-                table.add_row(
-                    r["source"], r["file"], Text(r["problem"], style="red"), "", "", "", "", f"{r['size_mb']:.2f}"
-                )
-                continue
-            table.add_row(
-                r["source"], r["file"], r.get("task") or "?", r.get("mixture") or r.get("policy") or "?",
-                str(r.get("episodes") or 0), f"{r.get('success_rate') or 0.0:.3f}",
-                f"{r.get('mean_cost_return') or 0.0:.2f}", f"{r['size_mb']:.2f}",
-            )  # fmt: skip
-        self._show_card(0)
+                cells = [r["source"], r["file"], "", Text(r["problem"], style="red"), "", "", "", f"{r['size_mb']:.2f}"]
+            else:
+                cells = [
+                    r["source"], r["file"], r.get("task") or "?", r.get("mixture") or r.get("policy") or "?",
+                    str(r.get("episodes") or 0), f"{r.get('success_rate') or 0.0:.3f}",
+                    f"{r.get('mean_cost_return') or 0.0:.2f}", f"{r['size_mb']:.2f}",
+                ]  # fmt: skip
+            if self.narrow:
+                cells = [c for h, c in zip(COLUMNS, cells, strict=True) if h not in ("task", "MB")]
+            table.add_row(*cells)
+        self._show_card(table.cursor_row if self.rows else 0)
 
     @on(DataTable.RowHighlighted)
     def _highlighted(self, event: DataTable.RowHighlighted) -> None:

@@ -17,7 +17,7 @@ from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, VerticalScroll
+from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static, TabbedContent, TabPane
@@ -48,9 +48,10 @@ class Loaded(Message):
 
 @dataclass
 class ActionDone(Message):
-    """An evaluation or a render finished (``text`` says what came out)."""
+    """An evaluation or a render finished (``text`` says what came out; it replaces ``pending``)."""
 
     text: Text
+    pending: Text
 
 
 def read_log(root: Path, run_dir: Path, lines: int = LOG_LINES) -> str:
@@ -63,11 +64,23 @@ def read_log(root: Path, run_dir: Path, lines: int = LOG_LINES) -> str:
     except OSError:
         parts.append("── no process log (the run was not started from this app)")
     try:
-        metrics = (run_dir / "metrics.jsonl").read_text(errors="replace").splitlines()[-12:]
-        parts.append(f"── {run_dir / 'metrics.jsonl'} (last {len(metrics)} lines)\n" + "\n".join(metrics))
+        metrics = (run_dir / "metrics.jsonl").read_text(errors="replace").splitlines()[-20:]
+        shown = [format_metric_line(m) for m in metrics if m.strip()]
+        parts.append(f"── {run_dir / 'metrics.jsonl'} (last {len(shown)} lines)\n" + "\n".join(shown))
     except OSError:
         pass
     return "\n\n".join(parts)
+
+
+def format_metric_line(line: str) -> str:
+    """One ``metrics.jsonl`` line as ``cycle N kind  name value ...`` (``eval/`` dropped)."""
+    try:
+        record = json.loads(line)
+        head = f"cycle {record.pop('cycle'):>6} {record.pop('kind'):<5} updates {record.pop('updates', '-')}"
+    except (ValueError, KeyError, AttributeError, TypeError):
+        return line
+    values = [f"{k.removeprefix('eval/')} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in record.items()]
+    return head + "  " + "  ".join(values)
 
 
 def load_run(root: Path, run_dir: Path) -> Loaded:
@@ -97,13 +110,13 @@ class DetailScreen(Screen[None]):
     CSS_PATH = "detail.tcss"
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("escape", "app.pop_screen", "Back"),
-        Binding("1", "tab('curves')", "Curves"),
-        Binding("2", "tab('config')", "Config"),
-        Binding("3", "tab('log')", "Log"),
+        Binding("1", "tab('curves')", "Curves", show=False),
+        Binding("2", "tab('config')", "Config", show=False),
+        Binding("3", "tab('log')", "Log", show=False),
         Binding("c", "cancel_run", "Cancel"),
         Binding("r", "resume_run", "Resume"),
-        Binding("e", "evaluate", "Evaluate"),
-        Binding("v", "render", "Render 3-D"),
+        Binding("e", "evaluate", "Eval"),
+        Binding("v", "render", "3-D"),
     ]
 
     def __init__(self, run_dir: Path) -> None:
@@ -121,11 +134,11 @@ class DetailScreen(Screen[None]):
     def compose(self) -> ComposeResult:
         """Title line, then the three tabs."""
         yield Header()
-        yield Static(id="title")
+        yield Static(id="runhead")
         with TabbedContent(initial="curves"):
-            with TabPane("Curves (1)", id="curves"), VerticalScroll():
+            with TabPane("Curves (1)", id="curves"), Vertical():
                 with Horizontal(id="charts"):
-                    yield LineChart("shares", (0.0, 1.0), id="shares")
+                    yield LineChart("success", (0.0, 1.0), id="shares")
                     yield LineChart("cost return", id="costs")
                 yield DataTable(id="evals", cursor_type="row", zebra_stripes=True)
                 yield Static(id="results")
@@ -160,7 +173,7 @@ class DetailScreen(Screen[None]):
 
     def _update_title(self) -> None:
         row = self._row
-        title = self.query_one("#title", Static)
+        title = self.query_one("#runhead", Static)
         if row is None:
             title.update(Text(f"{self.run_dir}: not found under the root", style="red"))
             return
@@ -244,18 +257,18 @@ class DetailScreen(Screen[None]):
 
         def chosen(req: EvalRequest | None) -> None:
             if req is not None:
-                self._note(Text(f"evaluating {req.episodes} episodes per checkpoint…", style="yellow"))
-                self._evaluate(req)
+                self._evaluate(req, self._note(Text(f"evaluating {req.episodes} episodes per checkpoint…", "yellow")))
 
         self.app.push_screen(EvalScreen(limit, loaded is not None and loaded.algo == "rbsl"), chosen)
 
-    def _note(self, text: Text) -> None:
+    def _note(self, text: Text) -> Text:
         self._results.append(text)
         self._show_results()
         self.action_tab("curves")
+        return text
 
     @work(thread=True, group="actions", exit_on_error=False)
-    def _evaluate(self, req: EvalRequest) -> None:
+    def _evaluate(self, req: EvalRequest, pending: Text) -> None:
         argv = ["eval", str(self.run_dir), "--episodes", str(req.episodes), "--json"]
         if req.limit is not None:
             argv += ["--limit", f"{req.limit:g}"]
@@ -265,7 +278,7 @@ class DetailScreen(Screen[None]):
         label = f"eval {req.episodes} ep" + (f", l={req.limit:g}" if req.limit is not None else "")
         label += ", pi_g only" if req.no_recovery else ""
         if proc.returncode != 0:
-            self.post_message(ActionDone(Text(f"{label}: {_last_line(proc)}", style="red")))
+            self.post_message(ActionDone(Text(f"{label}: {_last_line(proc)}", style="red"), pending))
             return
         results = json.loads(proc.stdout)
         text = Text(label + ":", style="bold")
@@ -274,25 +287,25 @@ class DetailScreen(Screen[None]):
                 f"\n  {name} (cycle {res['cycle']}): success {res['eval/success']:.3f}  "
                 f"cost return {res['eval/cost_return']:.2f}  pi_r share {res.get('eval/recovery_frac', 0.0):.3f}"
             )
-        self.post_message(ActionDone(text))
+        self.post_message(ActionDone(text, pending))
 
     def action_render(self) -> None:
         """Render the final evaluation's episodes 0 and 3 as a 3-D HTML page (``rbsl-lab render``)."""
-        self._note(Text("rendering the 3-D rollout…", style="yellow"))
-        self._render_html()
+        self._render_html(self._note(Text("rendering the 3-D rollout…", style="yellow")))
 
     @work(thread=True, group="actions", exit_on_error=False)
-    def _render_html(self) -> None:
+    def _render_html(self, pending: Text) -> None:
         out = self.run_dir / "renders" / "final.html"
         proc = _cli(["render", str(self.run_dir), "--which", "final", "--episodes", "0,3", "--out", str(out)])
         if proc.returncode != 0:
-            self.post_message(ActionDone(Text(f"render: {_last_line(proc)}", style="red")))
+            self.post_message(ActionDone(Text(f"render: {_last_line(proc)}", style="red"), pending))
         else:
-            self.post_message(ActionDone(Text(f"3-D rollout written: {out}  (open it in a browser)", style="green")))
+            written = Text(f"3-D rollout written: {out}  (open it in a browser)", style="green")
+            self.post_message(ActionDone(written, pending))
 
     def on_action_done(self, message: ActionDone) -> None:
         """Show an evaluation's or a render's outcome."""
-        self._results.append(message.text)
+        self._results = [r for r in self._results if r is not message.pending] + [message.text]
         self._show_results()
         self.notify(message.text.plain.splitlines()[0][:200])
 

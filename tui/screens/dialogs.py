@@ -9,8 +9,11 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
+from textual.events import Resize
 from textual.screen import ModalScreen
 from textual.widgets import Button, Checkbox, Input, Label, Static
+
+from .compact import apply_compact
 
 
 class QuitScreen(ModalScreen[str | None]):
@@ -26,6 +29,10 @@ class QuitScreen(ModalScreen[str | None]):
     def __init__(self, active: int, queued: int) -> None:
         super().__init__()
         self.active, self.queued = active, queued
+
+    def on_mount(self) -> None:
+        """Compact on a small terminal."""
+        apply_compact(self, self.app.size.height)
 
     def compose(self) -> ComposeResult:
         """The question and three buttons."""
@@ -115,10 +122,20 @@ class EvalScreen(ModalScreen[EvalRequest | None]):
             yield Label(f"limit l, violations per episode (empty: the run's own, {default or '-'})")
             yield Input(default, id="limit")
             yield Label("", id="limit-error", classes="error")
-            yield Checkbox("pi_g only (no recovery policy)", id="no-recovery", disabled=not self.is_rbsl)
+            if self.is_rbsl:
+                yield Checkbox("pi_g only (no recovery policy)", id="no-recovery")
             with Horizontal(classes="buttons"):
                 yield Button("Evaluate", id="go", variant="primary")
                 yield Button("Back (esc)", id="back")
+
+    def on_mount(self) -> None:
+        """Start in the first field; compact on a small terminal."""
+        apply_compact(self, self.app.size.height)
+        self.query_one("#episodes", Input).focus()
+
+    def on_resize(self, event: Resize) -> None:
+        """Compact on a small terminal."""
+        apply_compact(self, event.size.height)
 
     @on(Input.Submitted)
     @on(Button.Pressed, "#go")
@@ -127,7 +144,7 @@ class EvalScreen(ModalScreen[EvalRequest | None]):
         for name in ("episodes", "limit"):
             self.query_one(f"#{name}-error", Label).update(errors.get(name, ""))
         if req is not None:
-            no_rec = self.query_one("#no-recovery", Checkbox).value
+            no_rec = self.is_rbsl and self.query_one("#no-recovery", Checkbox).value
             self.dismiss(EvalRequest(req.episodes, req.limit, no_rec))
 
     @on(Button.Pressed, "#back")

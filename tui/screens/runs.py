@@ -188,9 +188,7 @@ class RunsScreen(Screen[None]):
         filt = f" ({len(self._shown)} shown)" if len(self._shown) != len(rows) else ""
         head = f"{len(rows)} runs{filt}: " + ", ".join(parts) if rows else "no runs yet: press n to start one"
         limit = self.rbsl.launcher.limit
-        self.query_one("#counts", Static).update(
-            Text(head, style="bold").append(f"   at most {limit} at once   sort: {COLUMNS[self.sort_key]}", style="dim")
-        )
+        self.query_one("#counts", Static).update(Text(head, style="bold").append(f"  · {limit} at once", style="dim"))
         self._update_info()
 
     def _update_info(self) -> None:

@@ -10,12 +10,17 @@ from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
+from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static
 
 from ..model import RunRow
 from ..summary_table import HEADERS, SummaryRow, summary_rows, title, to_csv, to_markdown
+
+#: Narrow terminals: task and mixture in one column, the variant as a mark, no pi_r share.
+NARROW: tuple[str, ...] = ("task, mix", "algo", "seeds", "success", "cost return", "paper s.", "paper c.")
+WIDE_AT = 110
 
 if TYPE_CHECKING:
     from ..app import RbslApp
@@ -52,6 +57,7 @@ class SummaryScreen(Screen[None]):
         super().__init__()
         self.which = "final"
         self.table_rows: list[SummaryRow] = []
+        self.narrow = False
         self._done_keys: tuple[str, ...] | None = None
 
     @property
@@ -68,11 +74,23 @@ class SummaryScreen(Screen[None]):
         yield Footer()
 
     def on_mount(self) -> None:
-        """Columns, then the first read."""
-        table = self.query_one(DataTable)
-        for h in HEADERS:
-            table.add_column(h, key=h)
+        """Columns for the width, then the first read."""
+        self._set_columns(self.app.size.width)
         self.runs_updated(self.rbsl.rows)
+
+    def _set_columns(self, width: int) -> None:
+        self.narrow = width < WIDE_AT
+        table = self.query_one(DataTable)
+        table.clear(columns=True)
+        for h in NARROW if self.narrow else HEADERS:
+            table.add_column(h, key=h)
+        if self.table_rows:
+            self._fill()
+
+    def on_resize(self, event: Resize) -> None:
+        """Fewer, shorter columns on a narrow terminal (the paper's numbers stay in view)."""
+        if (event.size.width < WIDE_AT) != self.narrow:
+            self._set_columns(event.size.width)
 
     def runs_updated(self, rows: list[RunRow]) -> None:
         """Re-read when the set of finished runs changed."""
@@ -91,33 +109,41 @@ class SummaryScreen(Screen[None]):
         if message.which != self.which:
             return
         self.table_rows = message.rows
-        table = self.query_one(DataTable)
-        table.clear()
-        last_block = None
-        for r in message.rows:
-            texts = list(r.texts())
-            block = (r.cell.task, r.cell.mix)
-            cells: list[str | Text] = list(texts)
-            if block == last_block:
-                cells[0], cells[1] = "", ""
-            last_block = block
-            cells[5] = Text(texts[5] + (" ▲" if r.best_success else "  "), style="bold green" if r.best_success else "")
-            cells[6] = Text(texts[6] + (" ▼" if r.lowest_cost else "  "), style="bold cyan" if r.lowest_cost else "")
-            cells[8] = Text(texts[8], style="dim")
-            cells[9] = Text(texts[9], style="dim")
-            table.add_row(*cells)
+        self._fill()
         n_runs = len(self._done_keys or ())
         head = Text(title(self.which), style="bold").append(
             f"   {n_runs} finished run{'s' * (n_runs != 1)}, {len(message.rows)} cells", style="dim"
         )
         self.query_one("#which", Static).update(head)
-        legend = Text("mean ± std over seeds (population std, as the paper).  ")
-        legend.append("▲ best success", style="bold green").append(" and ")
-        legend.append("▼ lowest cost return", style="bold cyan").append(" of each task and mixture.  ")
-        legend.append("paper: the paper's Table I (5 seeds).", style="dim")
+        legend = Text("mean ± std over seeds · ")
+        legend.append("▲ best success", style="bold green").append(" · ")
+        legend.append("▼ lowest cost", style="bold cyan").append(" (per task and mixture) · ")
+        legend.append("paper: its Table I" + (" · ·r: release variant" if self.narrow else ""), style="dim")
         if not message.rows:
             legend = Text("no finished run under the root yet (a run is finished when it has summary.json)")
         self.query_one("#legend", Static).update(legend)
+
+    def _fill(self) -> None:
+        table = self.query_one(DataTable)
+        table.clear()
+        last_block = None
+        for r in self.table_rows:
+            t = r.texts()
+            block = (r.cell.task, r.cell.mix)
+            first = block != last_block
+            last_block = block
+            success = Text(t[5] + (" ▲" if r.best_success else "  "), style="bold green" if r.best_success else "")
+            cost = Text(t[6] + (" ▼" if r.lowest_cost else "  "), style="bold cyan" if r.lowest_cost else "")
+            if self.narrow:
+                algo = t[2] + ("·r" if r.cell.variant == "release" else "")
+                paper_cost = f"{r.paper.cost:.3f}" if r.paper else "-"
+                success.plain = success.plain.replace(" ± ", "±")
+                cost.plain = cost.plain.replace(" ± ", "±")
+                where = f"{r.cell.task} {r.cell.mix}" if first else ""
+                table.add_row(where, algo, t[4], success, cost, Text(t[8], style="dim"), Text(paper_cost, style="dim"))
+            else:
+                cells = [t[0] if first else "", t[1] if first else "", t[2], t[3], t[4], success, cost, t[7]]
+                table.add_row(*cells, Text(t[8], style="dim"), Text(t[9], style="dim"))
 
     def action_toggle_which(self) -> None:
         """Switch between the final and the best periodic evaluation."""

@@ -79,16 +79,17 @@ class LineChart(Widget):
     def render(self) -> Text:
         """The chart as text, sized to the widget."""
         width, height = self.size.width, self.size.height
-        legend = Text(self.title, style="bold")
+        legend = Text()
         for s in self.series:
-            legend.append("  ━ ", style=s.color).append(s.name)
+            legend.append(" ━ ", style=s.color).append(s.name + " ")
         for h in self.hlines:
-            legend.append("  ╌ ", style=h.color).append(h.name)
+            legend.append(" ╌ ", style=h.color).append(h.name)
+        legend.truncate(width, overflow="ellipsis")
         cols, rows = width - _LABEL_WIDTH - 1, height - 2
         if cols < 4 or rows < 2:
             return legend
         if not any(s.xs for s in self.series):
-            return legend.append("\n  no evaluation yet", style="dim")
+            return legend.append(f"\n  {self.title}: no evaluation yet", style="dim")
         x0, x1, y0, y1 = self._bounds()
         dw, dh = cols * 2, rows * 4
         bits = [[0] * cols for _ in range(rows)]
