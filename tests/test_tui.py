@@ -420,8 +420,8 @@ async def test_datasets_screen_lists_cards(tmp_path: Path, monkeypatch: pytest.M
             ("shipped", "orphan.npz"), ("shipped", "reach_expert.npz"), ("shipped", "reach_random.npz"),
             ("local", "orphan.npz"), ("local", "reach_expert.npz"), ("local", "reach_random.npz"),
         ]  # fmt: skip
-        assert rows[0][3] == "no readable card"
-        assert rows[1][2:6] == ["reach", "expert", "500", "0.980"]
+        assert rows[0][2] == "no readable card"  # at 120 columns: source, file, policy, episodes, success, cost
+        assert rows[1][2:6] == ["expert", "500", "0.980", "3.10"]
         table.move_cursor(row=1)
         await pilot.pause()
         card = str(screen.query_one("#card", Static).render())

@@ -16,7 +16,7 @@ from pathlib import Path
 from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, Cell, PaperCell, aggregate, collect, paper_table
 
 HEADERS: tuple[str, ...] = (
-    "task", "mix", "algo", "variant", "seeds", "success", "cost return", "pi_r share", "paper success", "paper cost",
+    "task", "mix", "algo", "variant", "seeds", "success", "cost return", "pi_r share", "paper succ.", "paper cost",
 )  # fmt: skip
 
 

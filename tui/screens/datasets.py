@@ -20,26 +20,28 @@ if TYPE_CHECKING:
     from ..app import RbslApp
 
 COLUMNS: tuple[str, ...] = ("source", "file", "task", "policy", "episodes", "success", "cost ret", "MB")
-WIDE_AT = 110
+WIDE_AT = 140
 
 
 def dataset_folders(root: Path, data_dir: Path | None) -> list[tuple[str, Path]]:
-    """``(label, folder)``: the shipped folder, then ``--data-dir``, ``./datasets`` and the data folders of the runs."""
+    """``(label, folder)``: the shipped folder, then ``--data-dir``, ``./datasets`` and the runs' data folders.
+
+    Folders are shown as they were given (relative ones stay relative); one named twice is listed once.
+    """
     from rbsl_lab.data.catalog import shipped_datasets_dir
 
-    shipped = shipped_datasets_dir().resolve()
+    shipped = shipped_datasets_dir()
     out: list[tuple[str, Path]] = [("shipped", shipped)]
-    seen = {shipped}
-    candidates = [p for p in (data_dir, Path.cwd() / "datasets") if p is not None]
+    seen = {shipped.resolve()}
+    candidates = [p for p in (data_dir, Path("datasets")) if p is not None]
     for record in sorted(root.glob("**/data.json")) if root.is_dir() else []:
         try:
             candidates.append(Path(json.loads(record.read_text())["data_dir"]))
         except (OSError, ValueError, KeyError, TypeError):
             continue
     for c in candidates:
-        c = c.resolve()
-        if c not in seen and c.is_dir():
-            seen.add(c)
+        if c.resolve() not in seen and c.is_dir():
+            seen.add(c.resolve())
             out.append(("local", c))
     return out
 
@@ -98,7 +100,8 @@ class DatasetsScreen(Screen[None]):
         self.narrow = width < WIDE_AT
         self.set_class(self.narrow, "narrow")
         table = self.query_one(DataTable)
-        table.clear(columns=True)
+        if table.columns:
+            table.clear(columns=True)
         for h in COLUMNS:
             if not (self.narrow and h in ("task", "MB")):
                 table.add_column(h, key=h)

@@ -35,7 +35,13 @@ COLUMNS: dict[str, str] = {
     "cost": "cost ret", "elapsed": "elapsed",
 }  # fmt: skip
 COMPACT: tuple[str, ...] = ("id", "status", "progress", "success", "cost", "elapsed")
-WIDE_AT = 118
+MEDIUM: tuple[str, ...] = ("id", "algo", "task", "mix", "seed", "status", "progress", "success", "cost", "elapsed")
+MEDIUM_AT, WIDE_AT = 100, 140
+
+
+def columns_for(width: int) -> tuple[str, ...]:
+    """The columns that fit ``width`` (the id names algorithm, task, mixture and seed of sweep runs)."""
+    return tuple(COLUMNS) if width >= WIDE_AT else MEDIUM if width >= MEDIUM_AT else COMPACT
 
 
 def progress_text(row: RunRow, width: int = 8) -> Text:
@@ -118,9 +124,10 @@ class RunsScreen(Screen[None]):
         self.runs_updated(self.rbsl.rows)
 
     def _set_columns(self, width: int) -> None:
-        self.columns = tuple(COLUMNS) if width >= WIDE_AT else COMPACT
+        self.columns = columns_for(width)
         table = self.query_one(DataTable)
-        table.clear(columns=True)
+        if table.columns:
+            table.clear(columns=True)
         for key in self.columns:
             table.add_column(self._header_label(key), key=key)
         self._shown = []
@@ -132,8 +139,7 @@ class RunsScreen(Screen[None]):
     def on_resize(self, event: Resize) -> None:
         """Switch between the full and the compact column set."""
         apply_compact(self, event.size.height)
-        wanted = tuple(COLUMNS) if event.size.width >= WIDE_AT else COMPACT
-        if wanted != self.columns:
+        if columns_for(event.size.width) != self.columns:
             self._set_columns(event.size.width)
             self.runs_updated(self.rbsl.rows)
 

@@ -81,7 +81,8 @@ class SummaryScreen(Screen[None]):
     def _set_columns(self, width: int) -> None:
         self.narrow = width < WIDE_AT
         table = self.query_one(DataTable)
-        table.clear(columns=True)
+        if table.columns:
+            table.clear(columns=True)
         for h in NARROW if self.narrow else HEADERS:
             table.add_column(h, key=h)
         if self.table_rows:
