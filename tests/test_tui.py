@@ -12,15 +12,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from rbsl_lab.tui.app import RbslApp
-from rbsl_lab.tui.screens.datasets import DatasetsScreen
-from rbsl_lab.tui.screens.detail import DetailScreen
-from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
-from rbsl_lab.tui.screens.help import HelpScreen
-from rbsl_lab.tui.screens.new_run import NewRunScreen
-from rbsl_lab.tui.screens.runs import RunsScreen
-from rbsl_lab.tui.screens.summary import SummaryScreen
-from rbsl_lab.tui.summary_table import summary_rows, to_csv, to_markdown
 from textual.pilot import Pilot
 from textual.widgets import DataTable, Input, Label, Select, Static
 from textual.worker import WorkerCancelled
@@ -30,6 +21,15 @@ from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.results import aggregate, collect
 from rbsl_lab.run_state import process_start_time, read_state
 from rbsl_lab.train import train
+from rbsl_lab.tui.app import RbslApp
+from rbsl_lab.tui.screens.datasets import DatasetsScreen
+from rbsl_lab.tui.screens.detail import DetailScreen
+from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
+from rbsl_lab.tui.screens.help import HelpScreen
+from rbsl_lab.tui.screens.new_run import NewRunScreen
+from rbsl_lab.tui.screens.runs import RunsScreen
+from rbsl_lab.tui.screens.summary import SummaryScreen
+from rbsl_lab.tui.summary_table import summary_rows, to_csv, to_markdown
 
 pytestmark = pytest.mark.asyncio
 SIZE = (120, 40)

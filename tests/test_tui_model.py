@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from rbsl_lab.tui.model import RunScanner
 from tui_fixtures import make_gallery
+
+from rbsl_lab.tui.model import RunScanner
 
 
 def test_scanner_rereads_only_what_changed(tmp_path: Path) -> None:
