@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
 from pathlib import Path
 
+import pytest
 from tui_fixtures import make_gallery
 
 from rbsl_lab.tui.model import RunScanner
@@ -23,3 +29,60 @@ def test_scanner_rereads_only_what_changed(tmp_path: Path) -> None:
     assert {k: v for k, v in second.items() if k != "gofar_reach_0.1-0.9_s0"} == {
         k: v for k, v in first.items() if k != "gofar_reach_0.1-0.9_s0"
     }
+
+
+@pytest.mark.slow
+def test_wheel_ships_the_app_as_rbsl_lab_tui_and_it_runs_from_anywhere(tmp_path: Path) -> None:
+    repo = Path(__file__).resolve().parents[1]
+    src = tmp_path / "src"  # a copy: the build writes build/ and egg-info beside the sources
+    for name in ("pyproject.toml", "setup.py", "README.md"):
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(repo / name, src / name)
+    for name in ("rbsl_lab", "tui"):
+        shutil.copytree(repo / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path),
+         str(src)],
+        capture_output=True, text=True, check=False, cwd=tmp_path,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stderr
+    (wheel,) = tmp_path.glob("rbsl_lab-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert not [n for n in names if n.startswith("tui/")]  # no top-level module named tui
+    app_files = {n for n in names if n.startswith("rbsl_lab/tui/")}
+    shipped = {
+        f"rbsl_lab/tui/{p.relative_to(repo / 'tui')}" for p in (repo / "tui").rglob("*") if p.suffix in (".py", ".tcss")
+    }
+    assert shipped <= app_files
+    assert "rbsl_lab/tui/screens/runs.tcss" in app_files and "rbsl_lab/cli/tui.py" in names
+    # installed from the wheel, imported and run headless from another folder
+    target = tmp_path / "site"
+    install = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert install.returncode == 0, install.stderr
+    code = (
+        "import asyncio, pathlib, rbsl_lab.tui\n"
+        "from rbsl_lab.tui.app import RbslApp\n"
+        "async def main():\n"
+        "    app = RbslApp(pathlib.Path('runs'), refresh_interval=60, limit=1)\n"
+        "    async with app.run_test(size=(80, 24)) as pilot:\n"
+        "        await pilot.press('s')\n"
+        "        await pilot.pause()\n"
+        "        print(rbsl_lab.tui.__file__, type(app.screen).__name__)\n"
+        "asyncio.run(main())\n"
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=False, cwd=elsewhere, env=env
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == [str(target / "rbsl_lab" / "tui" / "__init__.py"), "SummaryScreen"]
+    help_text = subprocess.run(
+        [sys.executable, "-m", "rbsl_lab.cli", "tui", "--help"], capture_output=True, text=True, check=False,
+        cwd=elsewhere, env=env,
+    )  # fmt: skip
+    assert help_text.returncode == 0 and "--root" in help_text.stdout
