@@ -60,7 +60,7 @@ def states(app: RbslApp) -> dict[str, str]:
 
 def table_keys(app: RbslApp) -> list[str]:
     table = app.screen.query_one("#runs", DataTable)
-    return [str(k.value) for k in table.rows]
+    return [str(r.key.value) for r in table.ordered_rows]  # in display order
 
 
 async def fill_form(pilot: Pilot[None], **fields: str) -> None:

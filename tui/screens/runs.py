@@ -96,6 +96,8 @@ class RunsScreen(Screen[None]):
         self.sort_reverse = False
         self.columns: tuple[str, ...] = tuple(COLUMNS)
         self._shown: list[RunRow] = []
+        self._counts_line: tuple[str, int] | None = None
+        self._cell_cache: dict[tuple[RunRow, tuple[str, ...]], list[Any]] = {}
 
     @property
     def rbsl(self) -> RbslApp:
@@ -161,17 +163,37 @@ class RunsScreen(Screen[None]):
         if keys == [r.key for r in self._shown]:
             for old, new in zip(self._shown, shown, strict=True):
                 if old != new:
-                    for col, value in zip(self.columns, cells(new, self.columns), strict=True):
+                    for col, value in zip(self.columns, self._cells(new), strict=True):
                         table.update_cell(new.key, col, value)
+        elif sorted(keys) == sorted(r.key for r in self._shown) and "id" in self.columns:
+            # the same runs in another order (a new sort): move rows instead of rebuilding them
+            position = {k: i for i, k in enumerate(keys)}
+            current = self._current_key()
+            table.sort("id", key=lambda key: position[str(key)])
+            for old, new in zip(sorted(self._shown, key=lambda r: position[r.key]), shown, strict=True):
+                if old != new:
+                    for col, value in zip(self.columns, self._cells(new), strict=True):
+                        table.update_cell(new.key, col, value)
+            if current in position:
+                table.move_cursor(row=position[current], animate=False)
         else:
             current = self._current_key()
             table.clear()
             for r in shown:
-                table.add_row(*cells(r, self.columns), key=r.key)
+                table.add_row(*self._cells(r), key=r.key)
             if current in keys:
                 table.move_cursor(row=keys.index(current), animate=False)
         self._shown = shown
         self._update_lines(rows)
+
+    def _cells(self, row: RunRow) -> list[Any]:
+        key = (row, self.columns)
+        hit = self._cell_cache.get(key)
+        if hit is None:
+            if len(self._cell_cache) > 4 * len(self._shown) + 1000:
+                self._cell_cache.clear()
+            hit = self._cell_cache[key] = cells(row, self.columns)
+        return hit
 
     def _current_key(self) -> str | None:
         table = self.query_one(DataTable)
@@ -193,8 +215,11 @@ class RunsScreen(Screen[None]):
         parts = [f"{n} {s}" for s, n in sorted(counts.items())]
         filt = f" ({len(self._shown)} shown)" if len(self._shown) != len(rows) else ""
         head = f"{len(rows)} runs{filt}: " + ", ".join(parts) if rows else "no runs yet: press n to start one"
-        limit = self.rbsl.launcher.limit
-        self.query_one("#counts", Static).update(Text(head, style="bold").append(f"  · {limit} at once", style="dim"))
+        line = (head, self.rbsl.launcher.limit)
+        if line != self._counts_line:  # a changed height re-lays the screen out: only when it changes
+            self._counts_line = line
+            counts_text = Text(head, style="bold").append(f"  · {line[1]} at once", style="dim")
+            self.query_one("#counts", Static).update(counts_text)
         self._update_info()
 
     def _update_info(self) -> None:
@@ -240,7 +265,6 @@ class RunsScreen(Screen[None]):
         table = self.query_one(DataTable)
         for key in self.columns:
             table.columns[key].label = self._header_label(key)  # type: ignore[index]
-        self._shown = []
         table.refresh()
         self.runs_updated(self.rbsl.rows)
 
