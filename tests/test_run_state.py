@@ -153,9 +153,9 @@ def test_cli_second_writer_gets_one_line_and_exit_2(tmp_path: Path) -> None:
 def test_sigterm_cancels_cleanly_and_the_run_resumes(tmp_path: Path) -> None:
     run_dir = tmp_path / "r"
     args = ["--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke"]
-    proc = cli("train", *args, "--set", "cycles=1500", "--set", "eval_every=50", "--out", str(run_dir))
+    proc = cli("train", *args, "--set", "cycles=300", "--set", "eval_every=25", "--out", str(run_dir))
     deadline = time.monotonic() + 120
-    while read_state(run_dir).cycle < 60 if (run_dir / "status.json").exists() else True:
+    while read_state(run_dir).cycle < 30 if (run_dir / "status.json").exists() else True:
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.1)
     assert run_state.cancel_run(run_dir) == proc.pid
@@ -171,4 +171,4 @@ def test_sigterm_cancels_cleanly_and_the_run_resumes(tmp_path: Path) -> None:
     assert proc.returncode == 0
     assert read_state(run_dir).state == "done"
     finals = [m for m in read_metrics(run_dir) if m["kind"] == "final"]
-    assert len(finals) == 1 and finals[0]["cycle"] == 1500
+    assert len(finals) == 1 and finals[0]["cycle"] == 300

@@ -282,6 +282,8 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
 
 async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
     make_gallery(tmp_path)
+    bad = make_run(tmp_path, "gcsl", 5)
+    (bad / "summary.json").write_text('{"final": ')  # left out of the table, and named
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
@@ -290,7 +292,9 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         screen = app.screen
         assert isinstance(screen, SummaryScreen)
         table = screen.query_one("#table", DataTable)
-        cells = aggregate(collect(tmp_path))
+        (bad / "summary.json").rename(bad / "summary.bad")
+        cells = aggregate(collect(tmp_path))  # the library's own numbers, without the broken run
+        (bad / "summary.bad").rename(bad / "summary.json")
         assert table.row_count == len(cells) == 2
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
         by_algo = {r[2]: r for r in rows}
@@ -302,6 +306,8 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         assert [name for name, r in by_algo.items() if r[5].endswith("▲")] == [best]  # the best success
         assert by_algo["RbSL"][8] == "1.000"  # the paper's ReachObstacle 0.1-0.9
         assert "final evaluation" in str(screen.query_one("#which", Static).render())
+        legend = str(screen.query_one("#legend", Static).render())
+        assert f"left out, unreadable: {bad / 'summary.json'}: unreadable (JSONDecodeError)" in legend
         await pilot.press("m", "x")
         assert (tmp_path / "table_final.md").read_text() == to_markdown(summary_rows(tmp_path), "final")
         exported = list(csv.DictReader(io.StringIO((tmp_path / "table_final.csv").read_text())))
@@ -312,6 +318,7 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         await pilot.press("b")
         await settle(pilot)
         assert "best periodic evaluation" in str(screen.query_one("#which", Static).render())
+        (bad / "summary.json").unlink()
         best = aggregate(collect(tmp_path), "best")
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
         assert rows[0][5].startswith(f"{best[0].success_mean:.3f}")

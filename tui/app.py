@@ -67,6 +67,8 @@ def merge_jobs(rows: list[RunRow], launcher: Launcher, root: Path) -> list[RunRo
             by_path[path] = replace(row or _placeholder(job, "queued"), state="queued", key=key)
         elif state == "active" and (row is None or row.state != "running"):
             by_path[path] = replace(row or _placeholder(job, "running"), state="running", starting=True, key=key)
+        elif state == "exited" and row is None and job.proc is not None and job.proc.returncode == -signal.SIGTERM:
+            by_path[path] = replace(_placeholder(job, "cancelled", "cancelled before it started"), key=key)
         elif state == "exited" and row is None and job.error_line() is not None:
             by_path[path] = replace(_placeholder(job, "failed", job.error_line()), key=key)
         if path not in order and path in by_path:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, Cell, PaperCell, aggregate, collect, paper_table
 
@@ -54,9 +56,43 @@ class SummaryRow:
         )
 
 
+#: The metrics ``rbsl_lab.results.aggregate`` reads from each summary.
+_AGGREGATED = ("eval/success", "eval/cost_return", "eval/recovery_frac")
+
+
+def finished_runs(root: Path) -> tuple[list[dict[str, Any]], list[str]]:
+    """``rbsl_lab.results.collect``'s rows, minus the ``summary.json`` files that do not parse.
+
+    Returns:
+        ``(rows, problems)``: the readable summaries, and one line per unreadable one.
+    """
+    if not root.is_dir():
+        return [], []
+    try:
+        return collect(root), []
+    except (OSError, ValueError):
+        pass
+    rows, problems = [], []
+    for path in sorted(root.rglob("summary.json")):
+        try:
+            summary = json.loads(path.read_text())
+            for metrics in (summary["final"], summary["best"]["metrics"]):  # what aggregate reads
+                if not all(isinstance(metrics[k], int | float) for k in _AGGREGATED):
+                    raise TypeError("not a number")
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            problems.append(f"{path}: unreadable ({type(exc).__name__})")
+            continue
+        summary["run_dir"] = str(path.parent)
+        rows.append(summary)
+    return rows, problems
+
+
 def summary_rows(root: Path, which: str = "final") -> list[SummaryRow]:
-    """Table I's rows over the finished runs below ``root`` (``which``: ``final`` or ``best``)."""
-    cells = aggregate(collect(root), which) if root.is_dir() else []
+    """Table I's rows over the finished runs below ``root`` (``which``: ``final`` or ``best``).
+
+    Unreadable summaries are left out (see :func:`finished_runs`).
+    """
+    cells = aggregate(finished_runs(root)[0], which)
     paper = paper_table()
     best_s: dict[tuple[str, str], float] = {}
     low_c: dict[tuple[str, str], float] = {}

@@ -181,11 +181,12 @@ class NewRunScreen(Screen[None]):
     def _launch(self, checked: Checked, limit: int) -> None:
         launcher = self.rbsl.launcher
         launcher.limit = limit
-        todo = [r for r in checked.runs if r.action in ("train", "resume")]
+        busy = {j.run_dir for j in launcher.jobs if j.state in ("queued", "active")}
+        todo = [r for r in checked.runs if r.action in ("train", "resume") and r.run_dir not in busy]
         for run in todo:
             launcher.submit(run.run_dir, run.argv, "resume" if run.action == "resume" else "train")
         skipped = len(checked.runs) - len(todo)
-        note = f" ({skipped} skipped: finished or running)" if skipped else ""
+        note = f" ({skipped} skipped: finished, running or queued)" if skipped else ""
         self.notify(f"{len(todo)} run{'s' * (len(todo) != 1)} queued, at most {limit} at once{note}")
         self.rbsl.refresh_runs()
         self.app.pop_screen()

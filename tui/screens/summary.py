@@ -16,7 +16,7 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static
 
 from ..model import RunRow
-from ..summary_table import HEADERS, SummaryRow, summary_rows, title, to_csv, to_markdown
+from ..summary_table import HEADERS, SummaryRow, finished_runs, summary_rows, title, to_csv, to_markdown
 
 #: Narrow terminals: task and mixture in one column, the variant as a mark, no pi_r share.
 NARROW: tuple[str, ...] = ("task, mix", "algo", "seeds", "success", "cost return", "paper s.", "paper c.")
@@ -29,9 +29,9 @@ if TYPE_CHECKING:
 class SummaryLoaded(Message):
     """The table's rows, read in a worker."""
 
-    def __init__(self, rows: list[SummaryRow], which: str) -> None:
+    def __init__(self, rows: list[SummaryRow], which: str, error: str | None = None) -> None:
         super().__init__()
-        self.rows, self.which = rows, which
+        self.rows, self.which, self.error = rows, which, error
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -103,7 +103,9 @@ class SummaryScreen(Screen[None]):
     @work(thread=True, exclusive=True, group="summary", exit_on_error=False)
     def _read_table(self) -> None:
         which = self.which
-        self.post_message(SummaryLoaded(summary_rows(self.rbsl.root, which), which))
+        problems = finished_runs(self.rbsl.root)[1]
+        error = f"left out, unreadable: {'; '.join(problems)}" if problems else None
+        self.post_message(SummaryLoaded(summary_rows(self.rbsl.root, which), which, error))
 
     def on_summary_loaded(self, message: SummaryLoaded) -> None:
         """Fill the table, marking the best success and the lowest cost of each block."""
@@ -120,6 +122,8 @@ class SummaryScreen(Screen[None]):
         legend.append("▲ best success", style="bold green").append(" · ")
         legend.append("▼ lowest cost", style="bold cyan").append(" (per task and mixture) · ")
         legend.append("paper: its Table I" + (" · ·r: release variant" if self.narrow else ""), style="dim")
+        if message.error:
+            legend.append("\n" + message.error, style="red")
         if not message.rows:
             legend = Text("no finished run under the root yet (a run is finished when it has summary.json)")
         self.query_one("#legend", Static).update(legend)
