@@ -47,6 +47,11 @@ def _placeholder(job: Job, state: str, error: str | None = None) -> RunRow:
     )  # fmt: skip
 
 
+def _claimed_by(row: RunRow, job: Job) -> bool:
+    """Whether the run's state file was written by ``job``'s process (not by an earlier session)."""
+    return row.started is not None and job.started_at is not None and row.started >= job.started_at
+
+
 def merge_jobs(rows: list[RunRow], launcher: Launcher, root: Path) -> list[RunRow]:
     """The scanned rows with the app's own queue laid over them.
 
@@ -65,7 +70,7 @@ def merge_jobs(rows: list[RunRow], launcher: Launcher, root: Path) -> list[RunRo
         state = job.state
         if state == "queued":
             by_path[path] = replace(row or _placeholder(job, "queued"), state="queued", key=key)
-        elif state == "active" and (row is None or row.state != "running"):
+        elif state == "active" and (row is None or (row.state != "running" and not _claimed_by(row, job))):
             by_path[path] = replace(row or _placeholder(job, "running"), state="running", starting=True, key=key)
         elif state == "exited" and row is None and job.proc is not None and job.proc.returncode == -signal.SIGTERM:
             by_path[path] = replace(_placeholder(job, "cancelled", "cancelled before it started"), key=key)

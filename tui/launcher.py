@@ -30,6 +30,7 @@ class Job:
         log: Where its output goes.
         proc: Its process once started.
         queued_at: When it was queued.
+        started_at: When its process started.
     """
 
     run_dir: Path
@@ -38,6 +39,7 @@ class Job:
     log: Path
     proc: subprocess.Popen[bytes] | None = None
     queued_at: float = field(default_factory=time.time)
+    started_at: float | None = None
 
     @property
     def state(self) -> str:
@@ -132,6 +134,7 @@ class Launcher:
         """Start ``job``'s process now (its output appended to its log)."""
         job.log.parent.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        job.started_at = time.time()
         with job.log.open("ab") as log:
             log.write(f"$ rbsl-lab {' '.join(job.argv)}\n".encode())
             log.flush()

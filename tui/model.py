@@ -49,6 +49,7 @@ class RunRow:
         error: The error line of a failed or unreadable run.
         cost_limit: The run's constraint limit l (violations per episode), if known.
         starting: The app started its process and the run has not claimed its directory yet.
+        started: When the run's current (or last) session started (seconds since the epoch).
     """
 
     key: str
@@ -69,6 +70,7 @@ class RunRow:
     error: str | None = None
     cost_limit: float | None = None
     starting: bool = False
+    started: float | None = None
 
     @property
     def progress(self) -> float:
@@ -239,6 +241,7 @@ class RunScanner:
             elapsed=elapsed,
             error=error,
             cost_limit=cfg.get("cost_limit"),
+            started=st.started,
         )
 
     def scan(self) -> list[RunRow]:

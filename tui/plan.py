@@ -168,6 +168,12 @@ def check_form(values: FormValues, root: Path, data_dir: Path | None = None) -> 
             on_disk = json.loads((it.run_dir / "config.json").read_text())
         except (OSError, ValueError):
             on_disk = None
+        if on_disk is None:
+            out.errors["plan"] = (
+                f"{it.run_dir}: holds files but no readable config.json ({state}); "
+                "delete that directory or change the seed"
+            )
+            return Checked(errors=out.errors)
         if on_disk != c.to_dict():
             out.errors["plan"] = (
                 f"{it.run_dir}: already holds a run with another config ({state}); "

@@ -18,6 +18,7 @@ from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static, TabbedContent, TabPane
@@ -25,6 +26,7 @@ from textual.widgets import DataTable, Footer, Header, Static, TabbedContent, Ta
 from ..launcher import log_path
 from ..model import RunRow, format_elapsed
 from ..widgets.chart import HLine, LineChart, Series
+from .compact import apply_compact
 from .dialogs import EvalRequest, EvalScreen
 from .runs import STATE_STYLES, progress_text
 
@@ -157,7 +159,12 @@ class DetailScreen(Screen[None]):
         cfg.add_column("field", key="field")
         cfg.add_column("value", key="value")
         cfg.add_column("", key="mark")
+        apply_compact(self, self.app.size.height)
         self.runs_updated(self.rbsl.rows)
+
+    def on_resize(self, event: Resize) -> None:
+        """Fewer evaluation rows on a small terminal, so the curves keep their height."""
+        apply_compact(self, event.size.height)
 
     def runs_updated(self, rows: list[RunRow]) -> None:
         """Reload when the run's row changed (a new evaluation, another state)."""
@@ -219,6 +226,8 @@ class DetailScreen(Screen[None]):
                 f("eval/goal_progress", "{:.3f}"), f("eval/cost_return", "{:.2f}"),
                 f("eval/recovery_frac", "{:.3f}"), f("eval/q_c_mean", "{:.3f}"),
             )  # fmt: skip
+        if evals.row_count:
+            evals.move_cursor(row=evals.row_count - 1, animate=False)  # the latest evaluation in view
         cfg = self.query_one("#cfg", DataTable)
         cfg.clear()
         for name, value, changed in message.config:

@@ -164,7 +164,7 @@ class RunsScreen(Screen[None]):
             for old, new in zip(self._shown, shown, strict=True):
                 if old != new:
                     for col, value in zip(self.columns, self._cells(new), strict=True):
-                        table.update_cell(new.key, col, value)
+                        table.update_cell(new.key, col, value, update_width=True)
         elif sorted(keys) == sorted(r.key for r in self._shown) and "id" in self.columns:
             # the same runs in another order (a new sort): move rows instead of rebuilding them
             position = {k: i for i, k in enumerate(keys)}
@@ -173,7 +173,7 @@ class RunsScreen(Screen[None]):
             for old, new in zip(sorted(self._shown, key=lambda r: position[r.key]), shown, strict=True):
                 if old != new:
                     for col, value in zip(self.columns, self._cells(new), strict=True):
-                        table.update_cell(new.key, col, value)
+                        table.update_cell(new.key, col, value, update_width=True)
             if current in position:
                 table.move_cursor(row=position[current], animate=False)
         else:
@@ -214,7 +214,9 @@ class RunsScreen(Screen[None]):
             counts[r.state] = counts.get(r.state, 0) + 1
         parts = [f"{n} {s}" for s, n in sorted(counts.items())]
         filt = f" ({len(self._shown)} shown)" if len(self._shown) != len(rows) else ""
-        head = f"{len(rows)} runs{filt}: " + ", ".join(parts) if rows else "no runs yet: press n to start one"
+        head = "no runs yet: press n to start one"
+        if rows:
+            head = f"{len(rows)} run{'s' * (len(rows) != 1)}{filt}: " + ", ".join(parts)
         line = (head, self.rbsl.launcher.limit)
         if line != self._counts_line:  # a changed height re-lays the screen out: only when it changes
             self._counts_line = line
