@@ -86,3 +86,15 @@ def test_wheel_ships_the_app_as_rbsl_lab_tui_and_it_runs_from_anywhere(tmp_path:
         cwd=elsewhere, env=env,
     )  # fmt: skip
     assert help_text.returncode == 0 and "--root" in help_text.stdout
+
+
+def test_cli_tui_bad_flags_get_one_line(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("")
+    for args, message in (
+        (["--refresh", "0"], "rbsl-lab: error: --refresh must be > 0 seconds, got 0.0"),
+        (["--root", str(tmp_path / "file")], f"rbsl-lab: error: --root {tmp_path / 'file'}: not a directory"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "rbsl_lab.cli", "tui", *args], capture_output=True, text=True, check=False
+        )
+        assert (proc.returncode, proc.stderr.strip().splitlines()) == (2, [message])

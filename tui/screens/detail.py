@@ -305,7 +305,8 @@ class DetailScreen(Screen[None]):
     @work(thread=True, group="actions", exit_on_error=False)
     def _render_html(self, pending: Text) -> None:
         out = self.run_dir / "renders" / "final.html"
-        proc = _cli(["render", str(self.run_dir), "--which", "final", "--episodes", "0,3", "--out", str(out)])
+        argv = ["render", str(self.run_dir), "--which", "final", "--episodes", "0,3", "--out", str(out), "--force"]
+        proc = _cli(argv)  # --force: pressing v again renders the page anew
         if proc.returncode != 0:
             self.post_message(ActionDone(Text(f"render: {_last_line(proc)}", style="red"), pending))
         else:
