@@ -12,14 +12,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from rbsl_lab.cli import datasets, results, tasks, training, viz
+from rbsl_lab.cli import datasets, results, tasks, training, tui, viz
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
+from rbsl_lab.run_state import RunCancelled
 
 __all__ = ["EXIT_USAGE", "build_parser", "main"]
 
 # The order of the subcommands in ``rbsl-lab --help``.
-_GROUPS = (tasks.register, datasets.register, training.register, results.register, viz.register)
+_GROUPS = (tasks.register, datasets.register, training.register, results.register, viz.register, tui.register)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,6 +41,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RbslError as exc:
         print(f"rbsl-lab: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RunCancelled:
+        print("rbsl-lab: cancelled (SIGTERM); the run can be resumed with --resume", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("rbsl-lab: interrupted", file=sys.stderr)
         return 130
