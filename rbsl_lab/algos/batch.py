@@ -2,7 +2,8 @@
 
 The dataset's arrays become torch tensors once; a batch is a frozen dataclass of ``(B, ...)``
 tensors. Sampling and relabelling (eq. 6) run in numpy on the indices only, so a batch costs a
-few tensor gathers.
+few row gathers (``index_select`` on the arrays flattened to one row per step: the same values
+as two-index gathers, at a fraction of their cost).
 """
 
 from __future__ import annotations
@@ -83,6 +84,12 @@ class TransitionSampler:
         self.ag = torch.from_numpy(ds.ag)
         self.g = torch.from_numpy(ds.g)
         self.c = torch.from_numpy(np.asarray(ds.c if costs is None else costs, dtype=np.float32))
+        # one row per state (N * (T+1) rows) or per transition (N * T rows)
+        self._o_rows = self.o.reshape(-1, self.o.shape[-1])
+        self._ag_rows = self.ag.reshape(-1, 3)
+        self._u_rows = self.u.reshape(-1, self.u.shape[-1])
+        self._g_rows = self.g.reshape(-1, 3)
+        self._c_rows = self.c.reshape(-1)
         self.relabel_prob = relabel_prob
         self.critic_original_share = critic_original_share
         # eq. 6's "s_T in the unsafe area": the last transition's cost is that of s_T
@@ -94,23 +101,24 @@ class TransitionSampler:
         ep, t = sample_transitions(rng, self.n, self.horizon, batch_size)
         rel = relabel(rng, self.ag_np, self.g_np, ep, t, self.relabel_prob, self.unsafe_end)
         keep_original = torch.from_numpy(rng.random(batch_size) < self.critic_original_share)
-        ep_t, t_t = torch.from_numpy(ep), torch.from_numpy(t)
+        state = torch.from_numpy(ep * (self.horizon + 1) + t)  # row of s_t among the N * (T+1) states
+        step = torch.from_numpy(ep * self.horizon + t)  # row of transition t among the N * T
         g = torch.from_numpy(rel.goal)
-        g_critic = torch.where(keep_original[:, None], self.g[ep_t, t_t], g)
-        ag2 = self.ag[ep_t, t_t + 1]
+        g_critic = torch.where(keep_original[:, None], self._g_rows.index_select(0, step), g)
+        ag2 = self._ag_rows.index_select(0, state + 1)
         return Batch(
-            o=self.o[ep_t, t_t],
-            o2=self.o[ep_t, t_t + 1],
-            o0=self.o[ep_t, 0],
-            ag=self.ag[ep_t, t_t],
-            u=self.u[ep_t, t_t],
+            o=self._o_rows.index_select(0, state),
+            o2=self._o_rows.index_select(0, state + 1),
+            o0=self._o_rows.index_select(0, state - torch.from_numpy(t)),
+            ag=self._ag_rows.index_select(0, state),
+            u=self._u_rows.index_select(0, step),
             g=g,
             r=reward(ag2, g),
             offset=torch.from_numpy(rel.t_future - t if self.offset_all_rows else rel.offset),
             g_critic=g_critic,
             r_critic=reward(ag2, g_critic),
             critic_original=keep_original,
-            c=self.c[ep_t, t_t],
+            c=self._c_rows.index_select(0, step),
         )
 
 

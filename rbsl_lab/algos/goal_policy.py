@@ -57,25 +57,27 @@ class GoalPolicy(nn.Module):
             return {"loss/actor": loss.detach()}
         cfg = self.cfg
         q_max = 1.0 / (1.0 - cfg.gamma)
+        # one normalised input per (states, goals) pair for all four networks (shared normalisers)
+        x, x2 = self.actor.features(b.o, b.g), self.actor.features(b.o2, b.g)
         with torch.no_grad():
             # V'(s', g) serves the advantage and, where the critic's goal is g too, its target;
             # only the rows with an original goal need a second target pass.
-            v_next = self.critic_target(b.o2, b.g, self.actor_target(b.o2, b.g))
+            v_next = self.critic_target.value(x2, self.actor_target.act(x2))
             q_next = v_next.clone()
             rows = torch.nonzero(b.critic_original).squeeze(1)
             if rows.numel():
-                o2, gc = b.o2[rows], b.g_critic[rows]
-                q_next[rows] = self.critic_target(o2, gc, self.actor_target(o2, gc))
+                x2c = self.actor.features(b.o2[rows], b.g_critic[rows])
+                q_next[rows] = self.critic_target.value(x2c, self.actor_target.act(x2c))
             y = torch.clamp(b.r_critic + cfg.gamma * q_next, 0.0, q_max)
-        q = self.critic(b.o, b.g_critic, b.u)
+        q = self.critic.value(self.actor.features(b.o, b.g_critic), b.u)
         critic_loss = ((q - y) ** 2).mean()
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_opt.step()
 
-        pi = self.actor(b.o, b.g)
+        pi = self.actor.act(x)
         with frozen(self.critic):
-            q_pi = self.critic(b.o, b.g, pi)
+            q_pi = self.critic.value(x, pi)
         adv = advantage(b.r, v_next, q_pi.detach(), cfg.gamma)
         threshold = self.queue.update(adv)
         w = wgcsl_weights(adv, b.offset, cfg.gamma, threshold, cfg.adv_clip, cfg.eps, cfg.use_eps)

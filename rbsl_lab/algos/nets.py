@@ -5,6 +5,13 @@ All networks are MLPs with ReLU hidden layers and Xavier-uniform initialisation,
 to +-200, then standardised with a mean and standard deviation and clipped to +-5. Offline, the
 data never change, so the statistics are computed once from the whole dataset (the release
 keeps running statistics of the batches it samples from the same buffer instead).
+
+Speed (``benchmarks/update_speed.py``): the ReLUs work in place (no fresh activation buffer per
+layer; the same floats), and the networks of one side share one normalised input
+(:meth:`Actor.features`) instead of normalising the same batch once per network. With
+:func:`set_bf16` the hidden layers run under bfloat16 autocast while the weights, the output
+layer (the Q heads and the actor's pre-tanh layer) and every loss stay float32
+(``TrainConfig.bf16``, off by default: it changes the floats).
 """
 
 from __future__ import annotations
@@ -48,20 +55,49 @@ class Normalizer(nn.Module):
         return torch.clamp((x - self.mean) / self.std, -NORM_CLIP, NORM_CLIP)
 
 
-def mlp(in_dim: int, out_dim: int, hidden: int, layers: int) -> nn.Sequential:
+class MLP(nn.Sequential):
+    """A stack of layers whose hidden part can run under bfloat16 autocast (``bf16``).
+
+    The state dict is that of the plain ``nn.Sequential`` (``0.weight``, ...). With ``bf16``
+    false (the default) the forward pass is exactly ``nn.Sequential``'s.
+    """
+
+    bf16: bool = False
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Outputs ``(B, out_dim)`` for inputs ``(B, in_dim)``; float32 either way."""
+        if not self.bf16:
+            out: Tensor = super().forward(x)
+            return out
+        *body, head = list(self)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            for m in body:
+                x = m(x)
+        y: Tensor = head(x.float())
+        return y
+
+
+def mlp(in_dim: int, out_dim: int, hidden: int, layers: int) -> MLP:
     """``layers`` hidden ReLU layers of width ``hidden``, then a linear output (Xavier init)."""
     mods: list[nn.Module] = []
     d = in_dim
     for _ in range(layers):
-        mods += [nn.Linear(d, hidden), nn.ReLU()]
+        mods += [nn.Linear(d, hidden), nn.ReLU(inplace=True)]
         d = hidden
     mods.append(nn.Linear(d, out_dim))
-    net = nn.Sequential(*mods)
+    net = MLP(*mods)
     for m in net:
         if isinstance(m, nn.Linear):
             nn.init.xavier_uniform_(m.weight)
             nn.init.zeros_(m.bias)
     return net
+
+
+def set_bf16(module: nn.Module, on: bool) -> None:
+    """Run the hidden layers of every :class:`MLP` inside ``module`` under bfloat16 autocast or not."""
+    for m in module.modules():
+        if isinstance(m, MLP):
+            m.bf16 = on
 
 
 class Actor(nn.Module):
@@ -81,10 +117,18 @@ class Actor(nn.Module):
         in_dim = int(obs_norm.mean.shape[0]) + int(goal_norm.mean.shape[0])
         self.net = mlp(in_dim, act_dim, hidden, layers)
 
+    def features(self, o: Tensor, g: Tensor) -> Tensor:
+        """The normalised input ``[norm o, norm g]`` ``(B, D + 3)``, shared by a side's networks."""
+        return torch.cat([self.obs_norm(o), self.goal_norm(g)], dim=-1)
+
+    def act(self, x: Tensor) -> Tensor:
+        """Actions ``(B, A)`` for :meth:`features` ``x`` ``(B, D + 3)``."""
+        out: Tensor = torch.tanh(self.net(x))
+        return out
+
     def forward(self, o: Tensor, g: Tensor) -> Tensor:
         """Actions ``(B, A)`` for observations ``(B, D)`` and goals ``(B, 3)``."""
-        out: Tensor = torch.tanh(self.net(torch.cat([self.obs_norm(o), self.goal_norm(g)], dim=-1)))
-        return out
+        return self.act(self.features(o, g))
 
 
 class Critic(nn.Module):
@@ -104,10 +148,18 @@ class Critic(nn.Module):
         in_dim = int(obs_norm.mean.shape[0]) + int(goal_norm.mean.shape[0]) + act_dim
         self.net = mlp(in_dim, 1, hidden, layers)
 
+    def features(self, o: Tensor, g: Tensor) -> Tensor:
+        """The normalised input ``[norm o, norm g]`` ``(B, D + 3)`` (as :meth:`Actor.features`)."""
+        return torch.cat([self.obs_norm(o), self.goal_norm(g)], dim=-1)
+
+    def value(self, x: Tensor, a: Tensor) -> Tensor:
+        """Values ``(B,)`` for normalised inputs ``x`` ``(B, D + 3)`` (:meth:`Actor.features`) and actions ``(B, A)``."""
+        out: Tensor = self.net(torch.cat([x, a], dim=-1)).squeeze(-1)
+        return out
+
     def forward(self, o: Tensor, g: Tensor, a: Tensor) -> Tensor:
         """Values ``(B,)``."""
-        out: Tensor = self.net(torch.cat([self.obs_norm(o), self.goal_norm(g), a], dim=-1)).squeeze(-1)
-        return out
+        return self.value(self.features(o, g), a)
 
 
 M = TypeVar("M", bound=nn.Module)

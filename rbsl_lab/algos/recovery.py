@@ -20,7 +20,13 @@ from rbsl_lab.algos.nets import Critic
 
 
 def sample_negative_actions(
-    critic: Critic, o: Tensor, g: Tensor, n_actions: int, act_dim: int, generator: torch.Generator
+    critic: Critic,
+    o: Tensor,
+    g: Tensor,
+    n_actions: int,
+    act_dim: int,
+    generator: torch.Generator,
+    features: Tensor | None = None,
 ) -> Tensor:
     """One negative action per state, drawn from softmax(Q_r) over ``n_actions`` uniform actions.
 
@@ -31,6 +37,8 @@ def sample_negative_actions(
         n_actions: Candidates per state (10).
         act_dim: Action size.
         generator: Torch generator (for determinism).
+        features: ``critic.features(o, g)`` ``(B, D + 3)`` if the caller has it already (the
+            same floats: each state is normalised once, then repeated for its candidates).
 
     Returns:
         Actions ``(B, act_dim)`` in [-1, 1], detached.
@@ -38,9 +46,8 @@ def sample_negative_actions(
     b = o.shape[0]
     cand = torch.rand(b, n_actions, act_dim, generator=generator) * 2.0 - 1.0
     with torch.no_grad():
-        q = critic(
-            o.repeat_interleave(n_actions, 0), g.repeat_interleave(n_actions, 0), cand.reshape(b * n_actions, act_dim)
-        ).reshape(b, n_actions)
+        x = critic.features(o, g) if features is None else features
+        q = critic.value(x.repeat_interleave(n_actions, 0), cand.reshape(b * n_actions, act_dim)).reshape(b, n_actions)
         pick = torch.multinomial(torch.softmax(q, dim=1), 1, generator=generator).squeeze(1)
     return cand[torch.arange(b), pick]
 

@@ -62,27 +62,29 @@ class RecoveryPolicy(nn.Module):
     def update(self, b: Batch) -> dict[str, Tensor]:
         """One step of Q_r, Q_C and pi_r; returns detached metrics."""
         cfg = self.cfg
+        # one normalised input per batch for all six networks (they share the normalisers)
+        x, x2 = self.actor.features(b.o, b.g), self.actor.features(b.o2, b.g)
         with torch.no_grad():
-            a2 = self.actor_target(b.o2, b.g)
-            y_r = torch.clamp(b.r + cfg.gamma * self.q_r_target(b.o2, b.g, a2), 0.0, 1.0 / (1.0 - cfg.gamma))
-            y_c = cost_q_target(b.c, self.q_c_target(b.o2, b.g, a2), cfg.gamma, cfg.qc_absorbing)
-        a_neg = sample_negative_actions(self.q_r, b.o, b.g, cfg.neg_actions, self.act_dim, self.generator)
-        q_r = self.q_r(b.o, b.g, b.u)
-        penalty = negative_action_penalty(self.q_r(b.o, b.g, a_neg), cfg.neg_penalty)
+            a2 = self.actor_target.act(x2)
+            y_r = torch.clamp(b.r + cfg.gamma * self.q_r_target.value(x2, a2), 0.0, 1.0 / (1.0 - cfg.gamma))
+            y_c = cost_q_target(b.c, self.q_c_target.value(x2, a2), cfg.gamma, cfg.qc_absorbing)
+        a_neg = sample_negative_actions(self.q_r, b.o, b.g, cfg.neg_actions, self.act_dim, self.generator, x)
+        q_r = self.q_r.value(x, b.u)
+        penalty = negative_action_penalty(self.q_r.value(x, a_neg), cfg.neg_penalty)
         q_r_loss = ((q_r - y_r) ** 2).mean() + penalty
         self.q_r_opt.zero_grad(set_to_none=True)
         q_r_loss.backward()
         self.q_r_opt.step()
 
-        q_c = self.q_c(b.o, b.g, b.u)
+        q_c = self.q_c.value(x, b.u)
         q_c_loss = ((q_c - y_c) ** 2).mean()
         self.q_c_opt.zero_grad(set_to_none=True)
         q_c_loss.backward()
         self.q_c_opt.step()
 
-        pi = self.actor(b.o, b.g)
+        pi = self.actor.act(x)
         with frozen(self.q_r, self.q_c):
-            q_r_pi, q_c_pi = self.q_r(b.o, b.g, pi), self.q_c(b.o, b.g, pi)
+            q_r_pi, q_c_pi = self.q_r.value(x, pi), self.q_c.value(x, pi)
         pi_loss = recovery_policy_loss(q_r_pi, q_c_pi, cfg.lam, self.limit)
         self.actor_opt.zero_grad(set_to_none=True)
         pi_loss.backward()
