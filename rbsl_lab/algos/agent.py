@@ -4,12 +4,14 @@
 :class:`AMLag`; ``rbsl`` is a :class:`GoalPolicy` plus a :class:`RecoveryPolicy` and acts by the
 switching rule (eq. 5). A training cycle follows the release: the recovery updates (RbSL) or
 discriminator updates (GoFAR), then the goal updates, then one Polyak step of every target
-network.
+network. With ``side_threads`` (RbSL) the two sides' updates of a cycle run on two threads at
+once, on batches drawn beforehand in the sequential order: the same results.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +23,7 @@ from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
 from rbsl_lab.algos.goal_policy import GoalPolicy
 from rbsl_lab.algos.gofar import GoFAR
-from rbsl_lab.algos.nets import Normalizer
+from rbsl_lab.algos.nets import Normalizer, set_bf16
 from rbsl_lab.algos.recovery_policy import RecoveryPolicy
 from rbsl_lab.algos.switching import switch, switched_action
 
@@ -71,6 +73,8 @@ class Agent(nn.Module):
         else:
             self.goal = GoalPolicy(cfg, obs_norm, goal_norm)
         self.recovery = RecoveryPolicy(cfg, obs_norm, goal_norm, generator) if cfg.algo == "rbsl" else None
+        set_bf16(self, cfg.bf16)
+        self._side_pool: ThreadPoolExecutor | None = None
 
     def train_cycle(
         self, goal_batch: Callable[[], Batch], recovery_batch: Callable[[], Batch] | None
@@ -84,6 +88,13 @@ class Agent(nn.Module):
                 sums[k] = sums[k] + v if k in sums else v
                 counts[k] = counts.get(k, 0) + 1
 
+        if self.recovery is not None and self.cfg.side_threads:
+            assert recovery_batch is not None and isinstance(self.goal, GoalPolicy)
+            for m in self._cycle_on_two_threads(goal_batch, recovery_batch):
+                add(m)
+            self.goal.update_targets()
+            self.recovery.update_targets()
+            return {k: float(v) / counts[k] for k, v in sums.items()}
         if self.recovery is not None:
             assert recovery_batch is not None
             for _ in range(self.cfg.recovery_updates):
@@ -103,6 +114,26 @@ class Agent(nn.Module):
         if self.recovery is not None:
             self.recovery.update_targets()
         return {k: float(v) / counts[k] for k, v in sums.items()}
+
+    def _cycle_on_two_threads(
+        self, goal_batch: Callable[[], Batch], recovery_batch: Callable[[], Batch]
+    ) -> list[dict[str, Tensor]]:
+        """RbSL's recovery and goal updates of one cycle on two threads; metrics in sequential order."""
+        recovery, goal = self.recovery, self.goal
+        assert recovery is not None and isinstance(goal, GoalPolicy)
+        rec_batches = [recovery_batch() for _ in range(self.cfg.recovery_updates)]
+        goal_batches = [goal_batch() for _ in range(self.cfg.goal_updates)]
+        if self._side_pool is None:
+            self._side_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rbsl-recovery")
+        threads = torch.get_num_threads()
+
+        def recovery_side() -> list[dict[str, Tensor]]:
+            torch.set_num_threads(threads)  # a thread's OpenMP team size is its own
+            return [recovery.update(b) for b in rec_batches]
+
+        future = self._side_pool.submit(recovery_side)
+        goal_metrics = [goal.update(b) for b in goal_batches]
+        return [*future.result(), *goal_metrics]
 
     @torch.no_grad()
     def act(self, o: Tensor, g: Tensor, use_recovery: bool = True) -> Decision:

@@ -101,6 +101,15 @@ class TrainConfig:
         pid_kd: AM-lag: derivative gain (0.001).
         lagrange_init: AM-lag: initial (release: fixed) multiplier (10).
         threads: Torch CPU threads (1 is fastest at the tiny size).
+        bf16: Run the networks' hidden layers under bfloat16 autocast (weights, output layers,
+            losses and optimiser state stay float32). Faster at 3 x 256 on a CPU with bf16
+            instructions, slower at 3 x 128 (``benchmarks/update_speed.py``); it changes the
+            floats, so it is off by default (the README reports a 3-seed same-seed comparison).
+        side_threads: RbSL: run a cycle's recovery updates and goal updates at the same time on
+            two threads (``threads`` torch threads each). Both sides' batches are drawn first, in
+            the order a sequential cycle draws them, and the sides share no tensor, so the
+            results are bit-identical; it only pays with two free cores. Other algorithms
+            ignore it.
     """
 
     algo: str
@@ -154,6 +163,8 @@ class TrainConfig:
     pid_kd: float = 0.001
     lagrange_init: float = 10.0
     threads: int = 1
+    bf16: bool = False
+    side_threads: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a JSON-ready dict."""
