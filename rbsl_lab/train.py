@@ -29,7 +29,6 @@ from rbsl_lab.envs.tasks import get_task
 from rbsl_lab.evaluate import Evaluation, evaluate
 from rbsl_lab.runs import (
     RunDirError,
-    append_metrics,
     atomic_write_bytes,
     atomic_write_json,
     load_checkpoint,
@@ -37,6 +36,7 @@ from rbsl_lab.runs import (
     save_checkpoint,
     truncate_metrics,
 )
+from rbsl_lab.tensorboard_log import MetricsLog
 
 
 def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> EpisodeDataset:
@@ -178,6 +178,7 @@ def _loop(
     window: list[dict[str, float]],
     on_cycle: ProgressFn | None,
     stop_after: int | None,
+    append_metrics: Callable[[dict[str, Any]], None],
 ) -> dict[str, Any]:
     cfg = run.cfg
     per_cycle = cfg.updates_per_cycle
@@ -195,11 +196,11 @@ def _loop(
         window.append(metrics)
         if cycle % cfg.log_every == 0 or cycle == cfg.cycles:
             avg = {k: float(np.mean([m[k] for m in window])) for k in window[0]}
-            append_metrics(run_dir, {"kind": "train", "cycle": cycle, "updates": cycle * per_cycle, **avg})
+            append_metrics({"kind": "train", "cycle": cycle, "updates": cycle * per_cycle, **avg})
             window = []
         if cycle % cfg.eval_every == 0 and cycle != cfg.cycles:
             ev = evaluate(run.agent, cfg.task, cfg.eval_episodes, cfg.gamma)
-            append_metrics(run_dir, {"kind": "eval", "cycle": cycle, "updates": cycle * per_cycle, **ev.metrics})
+            append_metrics({"kind": "eval", "cycle": cycle, "updates": cycle * per_cycle, **ev.metrics})
             save_episodes(run_dir / "evals" / f"cycle_{cycle:06d}.npz", ev)
             if _better(ev.metrics, best):
                 best = {"cycle": cycle, "metrics": ev.metrics}
@@ -211,7 +212,7 @@ def _loop(
             raise KeyboardInterrupt(f"stopped after cycle {cycle}")
 
     final = evaluate(run.agent, cfg.task, cfg.final_episodes, cfg.gamma)
-    append_metrics(run_dir, {"kind": "final", "cycle": cfg.cycles, "updates": cfg.cycles * per_cycle, **final.metrics})
+    append_metrics({"kind": "final", "cycle": cfg.cycles, "updates": cfg.cycles * per_cycle, **final.metrics})
     save_episodes(run_dir / "evals" / "final.npz", final)
     save_checkpoint(run_dir / "checkpoints" / "latest.pt", _state(run, cfg.cycles, best, []))
     if best is None:  # no periodic evaluation ran
@@ -265,11 +266,15 @@ def train(
         raise RunDirError(f"{run_dir}: already exists and is not empty (use --resume to continue a run)")
     ds = load_training_data(cfg, data_dir)
     run = build(cfg, ds)
+    log = MetricsLog(run_dir, cfg.tensorboard)  # fails before anything is written without tensorboard
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_json(run_dir / "config.json", cfg.to_dict())
     atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
     atomic_write_bytes(run_dir / "metrics.jsonl", b"")
-    return _loop(run, run_dir, 0, None, [], on_cycle, stop_after)
+    try:
+        return _loop(run, run_dir, 0, None, [], on_cycle, stop_after, log)
+    finally:
+        log.close()
 
 
 def resume(
@@ -303,4 +308,8 @@ def resume(
         _restore(run, state)
         start, best, window = int(state["cycle"]), state["best"], list(state["window"])
     truncate_metrics(run_dir, start)
-    return _loop(run, run_dir, start, best, window, on_cycle, stop_after)
+    log = MetricsLog(run_dir, cfg.tensorboard)
+    try:
+        return _loop(run, run_dir, start, best, window, on_cycle, stop_after, log)
+    finally:
+        log.close()

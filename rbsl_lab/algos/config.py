@@ -110,6 +110,9 @@ class TrainConfig:
             the order a sequential cycle draws them, and the sides share no tensor, so the
             results are bit-identical; it only pays with two free cores. Other algorithms
             ignore it.
+        tensorboard: Also write every metric line as TensorBoard scalars under
+            ``<run>/tensorboard/`` (:mod:`rbsl_lab.tensorboard_log`; needs the ``tensorboard``
+            extra). Changes nothing in the training.
     """
 
     algo: str
@@ -165,6 +168,7 @@ class TrainConfig:
     threads: int = 1
     bf16: bool = False
     side_threads: bool = False
+    tensorboard: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a JSON-ready dict."""

@@ -27,9 +27,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             from rbsl_lab.errors import InvalidOptionError
 
             raise InvalidOptionError(f"train needs {', '.join(missing)} (or --resume DIR)")
-        cfg = resolve_config(
-            args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **parse_overrides(args.set)
-        )
+        overrides = parse_overrides(args.set)
+        if args.tensorboard:
+            overrides["tensorboard"] = True
+        cfg = resolve_config(args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **overrides)
         run_dir = Path(args.out)
     with cycle_bar(cfg.cycles, f"{cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed}") as on_cycle:
         if args.resume:
@@ -152,6 +153,11 @@ def register(sub: Subparsers) -> None:
     tr.add_argument("--out", help="new run directory")
     tr.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
     tr.add_argument("--resume", default=None, metavar="DIR", help="continue a killed run")
+    tr.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write TensorBoard event files in DIR/tensorboard (needs rbsl_lab[tensorboard])",
+    )
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
