@@ -1,4 +1,4 @@
-"""``rbsl-lab datasets make|mix|list|info``: offline datasets and their cards."""
+"""``rbsl-lab datasets make|mix|list|info|export|import``: offline datasets and their cards."""
 
 from __future__ import annotations
 
@@ -87,6 +87,24 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from rbsl_lab.data.minari_io import export_minari
+
+    out = Path(args.out)
+    dataset_id = export_minari(Path(args.path), out, args.id)
+    print(f"wrote the Minari dataset {dataset_id} under {out}/ (MINARI_DATASETS_PATH={out})")
+    return 0
+
+
+def _cmd_import(args: argparse.Namespace) -> int:
+    from rbsl_lab.data.minari_io import import_minari
+
+    out = Path(args.out)
+    card = import_minari(Path(args.root), args.id, out, force=args.force)
+    print(f"wrote {out} ({card['episodes']} episodes of {card['task']}) from the Minari dataset {args.id}")
+    return 0
+
+
 def register(sub: Subparsers) -> None:
     """Add ``datasets`` and its subcommands."""
     datasets = sub.add_parser("datasets", help="make, mix, list and inspect offline datasets")
@@ -117,3 +135,18 @@ def register(sub: Subparsers) -> None:
     info = dsub.add_parser("info", help="a dataset's card, plus statistics recomputed from its arrays")
     info.add_argument("path", help="dataset .npz")
     info.set_defaults(func=_cmd_info)
+    export = dsub.add_parser("export", help="write a dataset in another format (Minari)")
+    export.add_argument("path", help="dataset .npz")
+    export.add_argument("--format", required=True, choices=["minari"], help="minari (needs rbsl_lab[minari])")
+    export.add_argument("--out", required=True, help="Minari root folder (what MINARI_DATASETS_PATH names)")
+    export.add_argument(
+        "--id", default=None, help="Minari dataset id (default rbsl_lab/<EnvName>/<file stem>-v0)"
+    )
+    export.set_defaults(func=_cmd_export)
+    imp = dsub.add_parser("import", help="read a dataset that 'export' wrote back into rbsl_lab's format")
+    imp.add_argument("root", help="Minari root folder")
+    imp.add_argument("--format", required=True, choices=["minari"], help="minari (needs rbsl_lab[minari])")
+    imp.add_argument("--id", required=True, help="Minari dataset id, e.g. rbsl_lab/FetchPushObstacle/push_expert-v0")
+    imp.add_argument("--out", required=True, help="output .npz (its card .json is written beside it)")
+    imp.add_argument("--force", action="store_true", help="overwrite an existing dataset")
+    imp.set_defaults(func=_cmd_import)
