@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -100,9 +101,28 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )  # fmt: skip
     done = sum((it.run_dir / "summary.json").exists() for it in items)
     data_dir = Path(args.data_dir) if args.data_dir else None
+    failed: list[str] = []
     with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
-        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
-    print(format_table(aggregate(collect(out))))
+        if args.backend == "ray":
+            from rbsl_lab.sweep_ray import run_sweep_ray
+
+            def report(failure: Any) -> None:
+                failed.append(f"{failure.item.run_dir}: {failure.error}")
+                tqdm.write(f"rbsl-lab: run failed: {failed[-1]}", file=sys.stderr)
+
+            run_sweep_ray(
+                items, data_dir, args.address, args.workers, args.ray_files,
+                on_done=lambda it, s: bar.update(1), on_fail=report,
+            )  # fmt: skip
+        else:
+            run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+    if any((it.run_dir / "summary.json").exists() for it in items):
+        print(format_table(aggregate(collect(out))))
+    if failed:
+        print(f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):", file=sys.stderr)
+        for line in failed:
+            print(f"  {line}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -184,6 +204,18 @@ def register(sub: Subparsers) -> None:
     sw.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
     sw.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
     sw.add_argument("--out", required=True, help="folder for the run directories")
+    sw.add_argument(
+        "--backend", default="local", choices=["local", "ray"], help="local process pool (default) or Ray tasks"
+    )
+    sw.add_argument(
+        "--address", default=None, help="Ray: a cluster's address (default: start a local Ray instance on 127.0.0.1)"
+    )
+    sw.add_argument(
+        "--ray-files",
+        default="shared",
+        choices=["shared", "copy"],
+        help="Ray: run directories on a file system every node shares (default), or copied back per run",
+    )
     sw.set_defaults(func=_cmd_sweep)
 
     demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")

@@ -1,0 +1,227 @@
+"""Scale: the speed switches (bf16, side threads), Ray sweeps, Minari export/import, TensorBoard files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from rbsl_lab.algos.config import resolve_config
+from rbsl_lab.algos.nets import Critic, Normalizer, mlp, set_bf16
+from rbsl_lab.data import save
+from rbsl_lab.data.catalog import shipped_datasets_dir
+from rbsl_lab.data.collect import CollectConfig, collect
+from rbsl_lab.runs import read_metrics
+from rbsl_lab.sweep import plan, run_sweep
+from rbsl_lab.train import resume, train
+
+OPTIONAL = ("ray", "minari", "h5py", "tensorboard")
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Small Reach datasets (16 expert + 16 random episodes) in the shipped layout."""
+    d = tmp_path_factory.mktemp("data")
+    save(collect(CollectConfig(task="reach", policy="expert", episodes=16, seed=0)), d / "reach_expert.npz")
+    save(collect(CollectConfig(task="reach", policy="random", episodes=16, seed=1)), d / "reach_random.npz")
+    return d
+
+
+def test_core_imports_none_of_the_optional_extras() -> None:
+    code = (
+        "import sys, json\n"
+        "import rbsl_lab, rbsl_lab.train, rbsl_lab.sweep, rbsl_lab.sweep_ray, rbsl_lab.data.minari_io\n"
+        "import rbsl_lab.tensorboard_log, rbsl_lab.cli\n"
+        "from rbsl_lab.cli import build_parser; build_parser()\n"
+        f"print(json.dumps([m for m in {OPTIONAL!r} if m in sys.modules]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout) == []
+
+
+# --- bf16 and side threads -------------------------------------------------------------------
+
+
+def test_bf16_mlp_keeps_float32_weights_and_outputs_and_changes_the_floats(one_torch_thread: None) -> None:
+    torch.manual_seed(0)
+    net = mlp(41, 1, 256, 3)
+    x = torch.randn(64, 41)
+    y32 = net(x)
+    set_bf16(net, True)
+    y16 = net(x)
+    assert y16.dtype == torch.float32 and all(p.dtype == torch.float32 for p in net.parameters())
+    assert not torch.equal(y16, y32)
+    # bf16 keeps ~3 significant digits through three layers: close to the float32 values
+    assert torch.allclose(y16, y32, atol=0.05 * float(y32.detach().abs().max()))
+    y16.sum().backward()
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in net.parameters())
+    set_bf16(net, False)
+    assert torch.equal(net(x), y32)
+
+
+def test_critic_value_on_shared_features_equals_forward(one_torch_thread: None) -> None:
+    torch.manual_seed(1)
+    obs_norm = Normalizer(torch.randn(10), torch.rand(10) + 0.5)
+    goal_norm = Normalizer(torch.randn(3), torch.rand(3) + 0.5)
+    critic = Critic(obs_norm, goal_norm, 4, 32, 2)
+    o, g, a = torch.randn(8, 10) * 300, torch.randn(8, 3), torch.rand(8, 4)
+    assert torch.equal(critic.value(critic.features(o, g), a), critic(o, g, a))
+
+
+@pytest.mark.parametrize(("algo", "switch"), [("rbsl", "bf16"), ("wgcsl", "bf16"), ("rbsl", "side_threads")])
+def test_speed_switch_same_seed_same_metrics_and_resume(
+    algo: str, switch: str, data_dir: Path, tmp_path: Path, one_torch_thread: None
+) -> None:
+    cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke", **{switch: True})
+    train(cfg, tmp_path / "a", data_dir)
+    train(cfg, tmp_path / "b", data_dir)
+    a = (tmp_path / "a" / "metrics.jsonl").read_text()
+    assert a == (tmp_path / "b" / "metrics.jsonl").read_text()
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "killed", data_dir, stop_after=5)
+    resume(tmp_path / "killed")
+    assert (tmp_path / "killed" / "metrics.jsonl").read_text() == a
+    plain = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke")
+    train(plain, tmp_path / "plain", data_dir)
+    same_floats = (tmp_path / "plain" / "metrics.jsonl").read_text() == a
+    # side threads only reorder the work (bit-identical); bf16 changes the floats
+    assert same_floats == (switch == "side_threads")
+
+
+# --- TensorBoard ------------------------------------------------------------------------------
+
+
+def _scalars_from_jsonl(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
+    out: dict[str, list[tuple[int, float]]] = {}
+    for m in read_metrics(run_dir):
+        for k, v in m.items():
+            if k not in ("kind", "cycle", "updates"):
+                out.setdefault(k, []).append((int(m["updates"]), float(np.float32(v))))
+    return out
+
+
+def test_event_files_hold_the_logged_scalars_also_after_a_resume(data_dir: Path, tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard", reason="the tensorboard extra is not installed (pip install .[tensorboard])")
+    from rbsl_lab.tensorboard_log import read_scalars
+
+    cfg = resolve_config("rbsl", "reach", "0.5-0.5", seed=2, preset="smoke", tensorboard=True)
+    train(cfg, tmp_path / "full", data_dir)
+    expected = _scalars_from_jsonl(tmp_path / "full")
+    assert "eval/success" in expected and "loss/q_c" in expected
+    assert read_scalars(tmp_path / "full") == expected
+    # killed after cycle 5 (lines for cycle 4 written past the cycle-3 checkpoint), then resumed
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "killed", data_dir, stop_after=5)
+    resume(tmp_path / "killed")
+    assert read_scalars(tmp_path / "killed") == expected
+
+
+def test_cli_train_tensorboard_flag(data_dir: Path, tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard", reason="the tensorboard extra is not installed (pip install .[tensorboard])")
+    from rbsl_lab.cli import main
+
+    run = tmp_path / "run"
+    args = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke"]
+    assert main([*args, "--out", str(run), "--data-dir", str(data_dir), "--tensorboard"]) == 0
+    assert json.loads((run / "config.json").read_text())["tensorboard"] is True
+    assert any((run / "tensorboard").glob("events.out.tfevents.*"))
+
+
+# --- Minari -----------------------------------------------------------------------------------
+
+
+def test_minari_round_trip_of_a_shipped_dataset_is_byte_exact(tmp_path: Path) -> None:
+    minari = pytest.importorskip("minari", reason="the minari extra is not installed (pip install .[minari])")
+    pytest.importorskip("h5py", reason="minari's HDF5 backend is not installed (pip install .[minari])")
+    from rbsl_lab.cli import main
+    from rbsl_lab.data import load
+
+    src = shipped_datasets_dir() / "reach_random.npz"
+    root = tmp_path / "minari"
+    assert main(["datasets", "export", "--format", "minari", str(src), "--out", str(root)]) == 0
+    dataset_id = "rbsl_lab/FetchReachObstacle/reach_random-v0"
+    back = tmp_path / "back" / "reach_random.npz"
+    assert main(["datasets", "import", "--format", "minari", str(root), "--id", dataset_id, "--out", str(back)]) == 0
+    assert back.read_bytes() == src.read_bytes()
+    assert back.with_suffix(".json").read_bytes() == src.with_suffix(".json").read_bytes()
+    # exporting again, or importing onto an existing file, refuses (exit 2) and changes nothing
+    assert main(["datasets", "export", "--format", "minari", str(src), "--out", str(root)]) == 2
+    assert main(["datasets", "import", "--format", "minari", str(root), "--id", dataset_id, "--out", str(back)]) == 2
+    assert back.read_bytes() == src.read_bytes()
+
+    # what a Minari user sees
+    ds = load(src)
+    import os
+
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        m = minari.load_dataset(dataset_id)
+        assert m.total_episodes == ds.n_episodes and m.total_steps == ds.n_transitions
+        assert m.spec.env_spec is not None and m.spec.env_spec.id == ds.spec.env_id
+        ep = next(iter(m.iterate_episodes([7])))
+    finally:
+        del os.environ["MINARI_DATASETS_PATH"]
+    np.testing.assert_array_equal(ep.observations["observation"], ds.o[7])
+    np.testing.assert_array_equal(ep.observations["desired_goal"][:-1], ds.g[7])
+    np.testing.assert_array_equal(ep.actions, ds.u[7])
+    np.testing.assert_array_equal(ep.rewards, ds.r[7])
+    np.testing.assert_array_equal(ep.infos["cost"][1:], ds.c[7])
+    assert not ep.terminations.any() and ep.truncations[-1] and not ep.truncations[:-1].any()
+
+
+# --- Ray --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def local_ray() -> Iterator[Any]:
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed (pip install .[ray]); .ci/run installs it")
+    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def _metrics(root: Path) -> dict[str, str]:
+    return {p.parent.name: p.read_text() for p in sorted(root.glob("*/metrics.jsonl"))}
+
+
+def test_ray_sweep_equals_the_local_pool_resumes_and_reports_failures(
+    local_ray: Any, data_dir: Path, tmp_path: Path
+) -> None:
+    from rbsl_lab.sweep_ray import run_sweep_ray
+
+    def grid(out: Path) -> list[Any]:
+        return plan(["wgcsl", "rbsl"], ["reach"], ["0.5-0.5"], [0], "smoke", "paper", out)
+
+    run_sweep(grid(tmp_path / "pool"), 2, data_dir)
+    pool = _metrics(tmp_path / "pool")
+    assert len(pool) == 2
+
+    # shared files; the rbsl run was killed before (resumed by its task)
+    items = grid(tmp_path / "shared")
+    with pytest.raises(KeyboardInterrupt):
+        train(items[1].cfg, items[1].run_dir, data_dir, stop_after=5)
+    done, failed = run_sweep_ray(items, data_dir)
+    assert len(done) == 2 and failed == []
+    assert _metrics(tmp_path / "shared") == pool
+
+    # files copied back per run
+    done, failed = run_sweep_ray(grid(tmp_path / "copy"), data_dir, files="copy")
+    assert len(done) == 2 and failed == []
+    assert _metrics(tmp_path / "copy") == pool
+    assert (tmp_path / "copy" / "rbsl_reach_0.5-0.5_s0" / "summary.json").exists()
+    # a finished sweep has nothing to do
+    assert run_sweep_ray(grid(tmp_path / "copy"), data_dir, files="copy") == ([], [])
+
+    # a run whose data are missing fails; the other one finishes
+    mixed = plan(["gcsl"], ["reach", "push"], ["0.5-0.5"], [0], "smoke", "paper", tmp_path / "mixed")
+    done, failed = run_sweep_ray(mixed, data_dir)
+    assert [s["task"] for s in done] == ["reach"]
+    assert [f.item.cfg.task for f in failed] == ["push"] and "no such dataset" in failed[0].error
