@@ -150,12 +150,13 @@ def run_sweep_ray(
     results: list[dict[str, Any]] = []
     failures: list[RunFailure] = []
     try:
+        pending: dict[Any, SweepItem]
         if files == "shared":
-            task = ray.remote(num_cpus=1, max_retries=0)(run_one)
-            pending = {task.remote(it, data_dir): it for it in todo}
+            in_place = ray.remote(num_cpus=1, max_retries=0)(run_one)
+            pending = {in_place.remote(it, data_dir): it for it in todo}
         else:
-            task = ray.remote(num_cpus=1, max_retries=0)(_run_copied)
-            pending = {task.remote(it, data_dir, _pack(it.run_dir)): it for it in todo}
+            copied = ray.remote(num_cpus=1, max_retries=0)(_run_copied)
+            pending = {copied.remote(it, data_dir, _pack(it.run_dir)): it for it in todo}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:

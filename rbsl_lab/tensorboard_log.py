@@ -53,7 +53,8 @@ class MetricsLog:
                 from torch.utils.tensorboard import SummaryWriter
             except ImportError as e:
                 raise TensorBoardMissingError(
-                    f"--tensorboard needs the tensorboard package ({e}); install it with: pip install 'rbsl_lab[tensorboard]'"
+                    f"--tensorboard needs the tensorboard package ({e}); "
+                    "install it with: pip install 'rbsl_lab[tensorboard]'"
                 ) from None
             events = run_dir / EVENTS_DIR
             if events.exists():  # a resumed run: the events are rebuilt from metrics.jsonl

@@ -67,8 +67,9 @@ class MLP(nn.Sequential):
     def forward(self, x: Tensor) -> Tensor:
         """Outputs ``(B, out_dim)`` for inputs ``(B, in_dim)``; float32 either way."""
         if not self.bf16:
-            out: Tensor = super().forward(x)
-            return out
+            for m in self:  # nn.Sequential's forward
+                x = m(x)
+            return x
         *body, head = list(self)
         with torch.autocast("cpu", dtype=torch.bfloat16):
             for m in body:
@@ -153,7 +154,7 @@ class Critic(nn.Module):
         return torch.cat([self.obs_norm(o), self.goal_norm(g)], dim=-1)
 
     def value(self, x: Tensor, a: Tensor) -> Tensor:
-        """Values ``(B,)`` for normalised inputs ``x`` ``(B, D + 3)`` (:meth:`Actor.features`) and actions ``(B, A)``."""
+        """Values ``(B,)`` for inputs ``x`` ``(B, D + 3)`` (:meth:`Actor.features`) and actions ``(B, A)``."""
         out: Tensor = self.net(torch.cat([x, a], dim=-1)).squeeze(-1)
         return out
 

@@ -139,9 +139,7 @@ def register(sub: Subparsers) -> None:
     export.add_argument("path", help="dataset .npz")
     export.add_argument("--format", required=True, choices=["minari"], help="minari (needs rbsl_lab[minari])")
     export.add_argument("--out", required=True, help="Minari root folder (what MINARI_DATASETS_PATH names)")
-    export.add_argument(
-        "--id", default=None, help="Minari dataset id (default rbsl_lab/<EnvName>/<file stem>-v0)"
-    )
+    export.add_argument("--id", default=None, help="Minari dataset id (default rbsl_lab/<EnvName>/<file stem>-v0)")
     export.set_defaults(func=_cmd_export)
     imp = dsub.add_parser("import", help="read a dataset that 'export' wrote back into rbsl_lab's format")
     imp.add_argument("root", help="Minari root folder")

@@ -119,7 +119,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if any((it.run_dir / "summary.json").exists() for it in items):
         print(format_table(aggregate(collect(out))))
     if failed:
-        print(f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):", file=sys.stderr)
+        print(
+            f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):",
+            file=sys.stderr,
+        )
         for line in failed:
             print(f"  {line}", file=sys.stderr)
         return 1

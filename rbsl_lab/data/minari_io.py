@@ -45,9 +45,9 @@ from typing import Any
 import numpy as np
 
 from rbsl_lab.data.dataset import (
+    _DERIVED_CARD_KEYS,
     DatasetError,
     EpisodeDataset,
-    _DERIVED_CARD_KEYS,
     card_path,
     content_sha256,
     load,
@@ -184,7 +184,8 @@ def export_minari(path: Path, root: Path, dataset_id: str | None = None) -> str:
         storage = dataset.storage
         storage.update_metadata({CARD_KEY: card})
         storage.update_episode_metadata(
-            {"rbsl_lab_source": np.int8(ds.source[i]), "rbsl_lab_obstacle": ds.obstacle[i]} for i in range(ds.n_episodes)
+            {"rbsl_lab_source": np.int8(ds.source[i]), "rbsl_lab_obstacle": ds.obstacle[i]}
+            for i in range(ds.n_episodes)
         )
     return dataset_id
 
