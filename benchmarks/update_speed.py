@@ -1,31 +1,65 @@
-"""Gradient updates per second of each algorithm at the tiny and paper presets.
+"""RbSL gradient updates per second, each speed path on and off, on the same shapes, as ratios.
 
-    .venv/bin/python benchmarks/update_speed.py [--seconds 5] [--algos gcsl,wgcsl,rbsl] [--threads 1]
+    .venv/bin/python benchmarks/update_speed.py [--sizes tiny,budget,paper] [--seconds 4]
+        [--against REV] [--algo rbsl] [--repeats 1]
 
-An "update" is one gradient step of one side (a goal-side update: critic + actor; a recovery
-update: Q_r + Q_C + pi_r), counted as the release counts them (its RbSL cycle is 30 recovery +
-20 goal updates). Batches come from a synthetic Push dataset of 400 episodes with the real
-shapes. The ratio column compares with the authors' release at its own size (3 x 256, batch
-512): ~15 updates/s for RbSL on these 2 cores (../shared/STACK.md).
+Sizes: ``tiny`` (3 x 128, goal batch 256, recovery batch 128), ``budget`` (the learning budget
+of the README's larger Push run: tiny with ``hidden=256``), ``paper`` (3 x 256, batch 512 on
+both sides: the release's size). Paths, per size:
+
+* one thread: ``before`` (the code at ``--against``, default the last commit before the
+  bit-identical speed-ups), ``default`` (this tree: the same floats as ``before``), ``bf16``;
+* two cores: ``before`` and ``default`` and ``bf16`` with two torch threads, then
+  ``side_threads`` (one thread per side) and ``bf16+side_threads``.
+
+An "update" is one gradient step of one side (goal: critic + actor; recovery: Q_r + Q_C +
+pi_r), counted as the release counts them (its RbSL cycle is 30 recovery + 20 goal updates).
+Every cell runs in its own process (fresh allocator, fresh threads) on a synthetic Push dataset
+of 400 episodes with the real shapes; cells are interleaved by size. The machine is shared:
+the load average is printed, and ratios within one size are the numbers to read. The release's
+RbSL at its own size: 12.4 updates/s on one thread (measured beside rbsl_lab, issue 15), ~15
+on two (../shared/STACK.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
-import torch
 
-from rbsl_lab.algos.config import resolve_config
-from rbsl_lab.data.dataset import EpisodeDataset
-from rbsl_lab.train import build
+#: The last commit before the bit-identical speed-ups (in-place ReLU, shared inputs, row gathers).
+DEFAULT_AGAINST = "8bd6703"
+RELEASE_UPDATES_PER_S = {1: 12.4, 2: 15.0}
+SIZES: dict[str, tuple[str, dict[str, Any]]] = {
+    "tiny": ("tiny", {}),
+    "budget": ("tiny", {"hidden": 256}),
+    "paper": ("paper", {}),
+}
+#: (label, source "before"/"new", torch threads, switches)
+PATHS: list[tuple[str, str, int, dict[str, bool]]] = [
+    ("before", "before", 1, {}),
+    ("default", "new", 1, {}),
+    ("bf16", "new", 1, {"bf16": True}),
+    ("before", "before", 2, {}),
+    ("default", "new", 2, {}),
+    ("bf16", "new", 2, {"bf16": True}),
+    ("side_threads", "new", 1, {"side_threads": True}),
+    ("bf16+side_threads", "new", 1, {"bf16": True, "side_threads": True}),
+]
 
-RELEASE_RBSL_UPDATES_PER_S = 15.0
 
-
-def synthetic_push(n: int = 400, seed: int = 0) -> EpisodeDataset:
+def synthetic_push(n: int = 400, seed: int = 0) -> Any:
     """Random arrays with a real dataset's shapes and a few rewards and costs."""
+    from rbsl_lab.data.dataset import EpisodeDataset
+
     rng = np.random.default_rng(seed)
     t = 50
     ag = rng.normal(1.3, 0.1, (n, t + 1, 3)).astype(np.float32)
@@ -47,10 +81,18 @@ def synthetic_push(n: int = 400, seed: int = 0) -> EpisodeDataset:
     )
 
 
-def measure(algo: str, preset: str, seconds: float, threads: int) -> float:
-    """Updates per second of ``algo`` at ``preset`` over about ``seconds`` of training."""
-    cfg = resolve_config(algo, "push", "0.5-0.5", preset=preset, threads=threads)
+def measure_cell(algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> dict[str, Any]:
+    """Updates/s of ``algo`` at ``size`` (in this process: call it from a fresh one)."""
+    import torch
+
+    import rbsl_lab
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.train import build
+
+    preset, over = SIZES[size]
+    cfg = resolve_config(algo, "push", "0.5-0.5", preset=preset, threads=threads, **over, **switches)
     run = build(cfg, synthetic_push())
+    torch.set_num_threads(threads)
 
     def goal_batch():  # type: ignore[no-untyped-def]
         return run.goal_sampler.sample(run.rng, cfg.batch_size)
@@ -59,30 +101,83 @@ def measure(algo: str, preset: str, seconds: float, threads: int) -> float:
         assert run.recovery_sampler is not None
         return run.recovery_sampler.sample(run.rng, cfg.recovery_batch_size)
 
-    per_cycle = cfg.updates_per_cycle
-    run.agent.train_cycle(goal_batch, rec_batch if run.recovery_sampler else None)  # warm up
+    rec = rec_batch if run.recovery_sampler else None
+    run.agent.train_cycle(goal_batch, rec)  # warm up
     cycles, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        run.agent.train_cycle(goal_batch, rec_batch if run.recovery_sampler else None)
+    while cycles < 2 or time.perf_counter() - t0 < seconds:
+        run.agent.train_cycle(goal_batch, rec)
         cycles += 1
-    return cycles * per_cycle / (time.perf_counter() - t0)
+    ups = cycles * cfg.updates_per_cycle / (time.perf_counter() - t0)
+    return {"updates_per_s": ups, "source": str(Path(rbsl_lab.__file__).parent)}
+
+
+def _worker(args: argparse.Namespace) -> None:
+    src, algo, size, threads, switches, seconds = json.loads(args.cell)
+    if src:
+        sys.path.insert(0, src)
+    print(json.dumps(measure_cell(algo, size, threads, switches, seconds)))
+
+
+def _before_tree(rev: str, into: Path) -> Path:
+    """``rbsl_lab/`` as of ``rev`` (``git archive``), unpacked under ``into``."""
+    repo = Path(__file__).resolve().parent.parent
+    archive = subprocess.run(["git", "-C", str(repo), "archive", rev, "rbsl_lab"], capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
+    return into
+
+
+def _run_cell(src: str, algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> float:
+    cell = json.dumps([src, algo, size, threads, switches, seconds])
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    proc = subprocess.run(
+        [sys.executable, __file__, "--cell", cell], capture_output=True, text=True, env=env, check=False
+    )
+    if proc.returncode != 0:
+        raise SystemExit(f"cell {cell} failed:\n{proc.stderr}")
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    if src and not out["source"].startswith(src):
+        raise SystemExit(f"cell {cell} imported {out['source']}, not the tree at {src}")
+    return float(out["updates_per_s"])
 
 
 def main() -> None:
-    """Print updates/s per algorithm and preset, and the ratio to the release's RbSL."""
+    """Print updates/s per size and path, with ratios to ``before``, ``default`` and the release."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=5.0, help="timing budget per cell")
-    parser.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl")
-    parser.add_argument("--presets", default="tiny,paper")
-    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: 1 tiny, 2 paper)")
+    parser.add_argument("--sizes", default="tiny,budget,paper")
+    parser.add_argument("--seconds", type=float, default=4.0, help="timing budget per cell (at least 2 cycles)")
+    parser.add_argument("--algo", default="rbsl")
+    parser.add_argument("--against", default=DEFAULT_AGAINST, help="git revision of 'before' ('' to skip it)")
+    parser.add_argument("--repeats", type=int, default=1, help="rounds per cell (the median is printed)")
+    parser.add_argument("--cell", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    print(f"{'algo':<8}{'preset':<8}{'threads':>8}{'updates/s':>12}{'vs release RbSL (15/s)':>24}")
-    for preset in args.presets.split(","):
-        for algo in args.algos.split(","):
-            threads = args.threads or (1 if preset == "tiny" else 2)
-            torch.set_num_threads(threads)
-            ups = measure(algo, preset, args.seconds, threads)
-            print(f"{algo:<8}{preset:<8}{threads:>8}{ups:>12.1f}{ups / RELEASE_RBSL_UPDATES_PER_S:>23.1f}x")
+    if args.cell:
+        _worker(args)
+        return
+    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; algo {args.algo}")
+    with tempfile.TemporaryDirectory(prefix="update_speed_") as tmp:
+        before_src = str(_before_tree(args.against, Path(tmp))) if args.against else None
+        head = f"{'size':<8}{'cores':>6}  {'path':<20}{'updates/s':>10}{'vs before':>11}{'vs default':>12}{'vs release':>12}"
+        print(head)
+        for size in args.sizes.split(","):
+            rates: dict[tuple[str, int], list[float]] = {}
+            for _ in range(args.repeats):
+                for label, source, threads, switches in PATHS:
+                    if source == "before" and before_src is None:
+                        continue
+                    src = before_src if source == "before" else ""
+                    ups = _run_cell(src or "", args.algo, size, threads, switches, args.seconds)
+                    cores = 2 if threads == 2 or switches.get("side_threads") else 1
+                    rates.setdefault((label, cores), []).append(ups)
+            for (label, cores), values in rates.items():
+                ups = float(np.median(values))
+                before = rates.get(("before", cores))
+                default = float(np.median(rates[("default", cores)]))
+                vs_before = f"{ups / float(np.median(before)):.2f}x" if before else "-"
+                vs_release = f"{ups / RELEASE_UPDATES_PER_S[cores]:.2f}x" if size == "paper" else "-"
+                print(
+                    f"{size:<8}{cores:>6}  {label:<20}{ups:>10.1f}{vs_before:>11}{ups / default:>11.2f}x{vs_release:>12}",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":
