@@ -225,3 +225,27 @@ def test_ray_sweep_equals_the_local_pool_resumes_and_reports_failures(
     done, failed = run_sweep_ray(mixed, data_dir)
     assert [s["task"] for s in done] == ["reach"]
     assert [f.item.cfg.task for f in failed] == ["push"] and "no such dataset" in failed[0].error
+
+
+# --- a missing extra is one clear error ---------------------------------------------------------
+
+
+def test_missing_extras_are_one_clear_error_and_write_nothing(
+    data_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rbsl_lab.cli import main
+
+    for name in ("ray", "minari", "torch.utils.tensorboard"):
+        monkeypatch.setitem(sys.modules, name, None)  # import fails as if not installed
+    run = tmp_path / "run"
+    args = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke", "--tensorboard"]
+    assert main([*args, "--out", str(run), "--data-dir", str(data_dir)]) == 2
+    assert not run.exists()
+    sweep = ["sweep", "--algos", "gcsl", "--tasks", "reach", "--mixes", "0.5-0.5", "--seeds", "0", "--preset", "smoke"]
+    assert main([*sweep, "--backend", "ray", "--out", str(tmp_path / "grid"), "--data-dir", str(data_dir)]) == 2
+    src = shipped_datasets_dir() / "reach_random.npz"
+    assert main(["datasets", "export", "--format", "minari", str(src), "--out", str(tmp_path / "m")]) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("rbsl-lab: error:")]
+    assert len(errors) == 3
+    assert "rbsl_lab[tensorboard]" in errors[0] and "rbsl_lab[ray]" in errors[1] and "rbsl_lab[minari]" in errors[2]
+    assert not (tmp_path / "m").exists() and not any((tmp_path / "grid").glob("*/metrics.jsonl"))

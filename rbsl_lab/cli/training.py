@@ -196,7 +196,7 @@ def register(sub: Subparsers) -> None:
     ev.add_argument("--json", action="store_true", help="print JSON")
     ev.set_defaults(func=_cmd_eval)
 
-    sw = sub.add_parser("sweep", help="a grid of runs on a process pool (finished runs skipped, others resumed)")
+    sw = sub.add_parser("sweep", help="a grid of runs on a process pool or Ray (finished runs skipped, others resumed)")
     sw.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl", help="comma-separated algorithms")
     sw.add_argument("--tasks", default="push", help="comma-separated tasks")
     sw.add_argument("--mixes", default="0.5-0.5", help="comma-separated mixtures")
