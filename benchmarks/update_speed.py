@@ -156,8 +156,8 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; algo {args.algo}")
     with tempfile.TemporaryDirectory(prefix="update_speed_") as tmp:
         before_src = str(_before_tree(args.against, Path(tmp))) if args.against else None
-        head = f"{'size':<8}{'cores':>6}  {'path':<20}{'updates/s':>10}{'vs before':>11}{'vs default':>12}{'vs release':>12}"
-        print(head)
+        print(f"{'size':<8}{'cores':>6}  {'path':<20}{'updates/s':>10}", end="")
+        print(f"{'vs before':>11}{'vs default':>12}{'vs release':>12}")
         for size in args.sizes.split(","):
             rates: dict[tuple[str, int], list[float]] = {}
             for _ in range(args.repeats):
@@ -174,10 +174,8 @@ def main() -> None:
                 default = float(np.median(rates[("default", cores)]))
                 vs_before = f"{ups / float(np.median(before)):.2f}x" if before else "-"
                 vs_release = f"{ups / RELEASE_UPDATES_PER_S[cores]:.2f}x" if size == "paper" else "-"
-                print(
-                    f"{size:<8}{cores:>6}  {label:<20}{ups:>10.1f}{vs_before:>11}{ups / default:>11.2f}x{vs_release:>12}",
-                    flush=True,
-                )
+                row = f"{size:<8}{cores:>6}  {label:<20}{ups:>10.1f}"
+                print(f"{row}{vs_before:>11}{ups / default:>11.2f}x{vs_release:>12}", flush=True)
 
 
 if __name__ == "__main__":
