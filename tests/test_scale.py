@@ -15,6 +15,7 @@ import torch
 
 from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.algos.nets import Critic, Normalizer, mlp, set_bf16
+from rbsl_lab.algos.recovery import sample_negative_actions
 from rbsl_lab.data import save
 from rbsl_lab.data.catalog import shipped_datasets_dir
 from rbsl_lab.data.collect import CollectConfig, collect
@@ -74,6 +75,10 @@ def test_critic_value_on_shared_features_equals_forward(one_torch_thread: None) 
     critic = Critic(obs_norm, goal_norm, 4, 32, 2)
     o, g, a = torch.randn(8, 10) * 300, torch.randn(8, 3), torch.rand(8, 4)
     assert torch.equal(critic.value(critic.features(o, g), a), critic(o, g, a))
+    # the negative actions drawn on shared features are those drawn from (o, g)
+    plain = sample_negative_actions(critic, o, g, 10, 4, torch.Generator().manual_seed(4))
+    shared = sample_negative_actions(critic, o, g, 10, 4, torch.Generator().manual_seed(4), critic.features(o, g))
+    assert torch.equal(plain, shared)
 
 
 @pytest.mark.parametrize(("algo", "switch"), [("rbsl", "bf16"), ("wgcsl", "bf16"), ("rbsl", "side_threads")])

@@ -46,8 +46,12 @@ def sample_negative_actions(
     b = o.shape[0]
     cand = torch.rand(b, n_actions, act_dim, generator=generator) * 2.0 - 1.0
     with torch.no_grad():
-        x = critic.features(o, g) if features is None else features
-        q = critic.value(x.repeat_interleave(n_actions, 0), cand.reshape(b * n_actions, act_dim)).reshape(b, n_actions)
+        flat = cand.reshape(b * n_actions, act_dim)
+        if features is None:
+            q = critic(o.repeat_interleave(n_actions, 0), g.repeat_interleave(n_actions, 0), flat)
+        else:
+            q = critic.value(features.repeat_interleave(n_actions, 0), flat)
+        q = q.reshape(b, n_actions)
         pick = torch.multinomial(torch.softmax(q, dim=1), 1, generator=generator).squeeze(1)
     return cand[torch.arange(b), pick]
 
