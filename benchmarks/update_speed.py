@@ -1,7 +1,7 @@
 """RbSL gradient updates per second, each speed path on and off, on the same shapes, as ratios.
 
     .venv/bin/python benchmarks/update_speed.py [--sizes tiny,budget,paper] [--seconds 4]
-        [--against REV] [--algo rbsl] [--repeats 1]
+        [--against REV] [--algo rbsl] [--repeats 1] [--cores 1,2]
 
 Sizes: ``tiny`` (3 x 128, goal batch 256, recovery batch 128), ``budget`` (the learning budget
 of the README's larger Push run: tiny with ``hidden=256``), ``paper`` (3 x 256, batch 512 on
@@ -148,6 +148,7 @@ def main() -> None:
     parser.add_argument("--algo", default="rbsl")
     parser.add_argument("--against", default=DEFAULT_AGAINST, help="git revision of 'before' ('' to skip it)")
     parser.add_argument("--repeats", type=int, default=1, help="rounds per cell (the median is printed)")
+    parser.add_argument("--cores", default="1,2", help="which rows: one-thread (1), two-core (2) or both")
     parser.add_argument("--cell", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.cell:
@@ -163,6 +164,8 @@ def main() -> None:
             for _ in range(args.repeats):
                 for label, source, threads, switches in PATHS:
                     if source == "before" and before_src is None:
+                        continue
+                    if str(2 if threads == 2 or switches.get("side_threads") else 1) not in args.cores.split(","):
                         continue
                     src = before_src if source == "before" else ""
                     ups = _run_cell(src or "", args.algo, size, threads, switches, args.seconds)
