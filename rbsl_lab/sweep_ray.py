@@ -20,12 +20,14 @@ The training data must be on every node: the shipped datasets come with the pack
 
 Ray is an optional extra (``pip install 'rbsl_lab[ray]'``), imported only when this backend runs.
 A local instance (no address) is started with ``workers`` CPUs on 127.0.0.1 without its
-dashboard and shut down at the end; with an address, the sweep joins that cluster.
+dashboard or usage reporting (``RAY_USAGE_STATS_ENABLED=0`` unless set) and shut down at the
+end; with an address, the sweep joins that cluster.
 """
 
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import tarfile
 import tempfile
@@ -143,6 +145,7 @@ def run_sweep_ray(
     if address is not None:
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     elif not ray.is_initialized():
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # a local instance reports nothing anywhere
         ray.init(
             num_cpus=workers, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False
         )  # fmt: skip

@@ -187,6 +187,9 @@ def test_minari_round_trip_of_a_shipped_dataset_is_byte_exact(tmp_path: Path) ->
 
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[Any]:
+    import os
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     ray = pytest.importorskip("ray", reason="the ray extra is not installed (pip install .[ray]); .ci/run installs it")
     ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
     yield ray
