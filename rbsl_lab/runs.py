@@ -9,6 +9,7 @@ A run directory holds::
     evals/cycle_NNNNNN.npz the episodes of each periodic evaluation
     evals/final.npz        the episodes of the final evaluation
     summary.json           final and best evaluation (labelled), written when the run ends
+    events.out.tfevents.*  with ``tensorboard``: the metric lines as TensorBoard scalars
 
 Checkpoints are ``torch.save`` dicts of tensors and plain values, loaded with
 ``weights_only=True``; every file is written to a temporary name and renamed into place.

@@ -1,8 +1,10 @@
 """TensorBoard event files beside ``metrics.jsonl``, so TensorBoard, W&B and Aim read a run.
 
 With ``TrainConfig.tensorboard`` (``rbsl-lab train ... --tensorboard``) every line a run appends
-to ``metrics.jsonl`` is also written to ``<run>/tensorboard/`` as scalars under the same names
-(``loss/critic``, ``eval/success``, ...), at step ``updates`` (the gradient updates so far).
+to ``metrics.jsonl`` is also written as TensorBoard scalars to an event file beside it
+(``<run>/events.out.tfevents.*``) under the same names (``loss/critic``, ``eval/success``, ...),
+at step ``updates`` (the gradient updates so far); ``tensorboard --logdir`` on a sweep's folder
+shows each run under its directory's name.
 Periodic and final evaluations share the ``eval/...`` names, so the final one is the last point
 of each ``eval/`` curve. ``metrics.jsonl`` stays the record: a resumed run deletes the event
 files and writes them again from the lines it kept, then goes on, so the events always match
@@ -16,15 +18,14 @@ files.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from typing import Any
 
 from rbsl_lab.errors import RbslError
 from rbsl_lab.runs import append_metrics, read_metrics
 
-#: Folder of a run directory that holds the event files.
-EVENTS_DIR = "tensorboard"
+#: Glob of the event files in a run directory.
+EVENTS_GLOB = "events.out.tfevents.*"
 
 #: Keys of a metric line that are not scalars to plot.
 _NOT_SCALARS = frozenset({"kind", "cycle", "updates"})
@@ -56,10 +57,9 @@ class MetricsLog:
                     f"--tensorboard needs the tensorboard package ({e}); "
                     "install it with: pip install 'rbsl_lab[tensorboard]'"
                 ) from None
-            events = run_dir / EVENTS_DIR
-            if events.exists():  # a resumed run: the events are rebuilt from metrics.jsonl
-                shutil.rmtree(events)
-            self._writer = SummaryWriter(log_dir=str(events), flush_secs=10)
+            for old in run_dir.glob(EVENTS_GLOB):  # a resumed run: the events are rebuilt from metrics.jsonl
+                old.unlink()
+            self._writer = SummaryWriter(log_dir=str(run_dir), flush_secs=10)
             for record in read_metrics(run_dir):
                 self._scalars(record)
             self._writer.flush()
@@ -94,6 +94,6 @@ def read_scalars(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
         from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     except ImportError as e:
         raise TensorBoardMissingError(f"reading event files needs the tensorboard package ({e})") from None
-    acc = EventAccumulator(str(run_dir / EVENTS_DIR), size_guidance={"scalars": 0})
+    acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
     acc.Reload()
     return {tag: [(int(e.step), float(e.value)) for e in acc.Scalars(tag)] for tag in acc.Tags()["scalars"]}

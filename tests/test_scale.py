@@ -137,7 +137,7 @@ def test_cli_train_tensorboard_flag(data_dir: Path, tmp_path: Path) -> None:
     args = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke"]
     assert main([*args, "--out", str(run), "--data-dir", str(data_dir), "--tensorboard"]) == 0
     assert json.loads((run / "config.json").read_text())["tensorboard"] is True
-    assert any((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert len(list(run.glob("events.out.tfevents.*"))) == 1
 
 
 # --- Minari -----------------------------------------------------------------------------------

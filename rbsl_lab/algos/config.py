@@ -110,9 +110,9 @@ class TrainConfig:
             the order a sequential cycle draws them, and the sides share no tensor, so the
             results are bit-identical; it only pays with two free cores. Other algorithms
             ignore it.
-        tensorboard: Also write every metric line as TensorBoard scalars under
-            ``<run>/tensorboard/`` (:mod:`rbsl_lab.tensorboard_log`; needs the ``tensorboard``
-            extra). Changes nothing in the training.
+        tensorboard: Also write every metric line as TensorBoard scalars to an event file
+            beside ``metrics.jsonl`` (:mod:`rbsl_lab.tensorboard_log`; needs the
+            ``tensorboard`` extra). Changes nothing in the training.
     """
 
     algo: str

@@ -179,7 +179,7 @@ def register(sub: Subparsers) -> None:
     tr.add_argument(
         "--tensorboard",
         action="store_true",
-        help="also write TensorBoard event files in DIR/tensorboard (needs rbsl_lab[tensorboard])",
+        help="also write TensorBoard event files beside metrics.jsonl (needs rbsl_lab[tensorboard])",
     )
     tr.set_defaults(func=_cmd_train)
 
