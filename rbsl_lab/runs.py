@@ -10,6 +10,7 @@ A run directory holds::
     evals/final.npz        the episodes of the final evaluation
     summary.json           final and best evaluation (labelled), written when the run ends
     status.json            the owner's pid, start time and heartbeat, and how the run ended (rbsl_lab.run_state)
+    events.out.tfevents.*  with ``tensorboard``: the metric lines as TensorBoard scalars
 
 Checkpoints are ``torch.save`` dicts of tensors and plain values, loaded with
 ``weights_only=True``; every file is written to a temporary name and renamed into place.

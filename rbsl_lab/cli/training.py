@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -27,9 +28,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
             from rbsl_lab.errors import InvalidOptionError
 
             raise InvalidOptionError(f"train needs {', '.join(missing)} (or --resume DIR)")
-        cfg = resolve_config(
-            args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **parse_overrides(args.set)
-        )
+        overrides = parse_overrides(args.set)
+        if args.tensorboard:
+            overrides["tensorboard"] = True
+        cfg = resolve_config(args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **overrides)
         run_dir = Path(args.out)
     with cycle_bar(cfg.cycles, f"{cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed}") as on_cycle:
         if args.resume:
@@ -99,9 +101,31 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )  # fmt: skip
     done = sum((it.run_dir / "summary.json").exists() for it in items)
     data_dir = Path(args.data_dir) if args.data_dir else None
+    failed: list[str] = []
     with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
-        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
-    print(format_table(aggregate(collect(out))))
+        if args.backend == "ray":
+            from rbsl_lab.sweep_ray import run_sweep_ray
+
+            def report(failure: Any) -> None:
+                failed.append(f"{failure.item.run_dir}: {failure.error}")
+                tqdm.write(f"rbsl-lab: run failed: {failed[-1]}", file=sys.stderr)
+
+            run_sweep_ray(
+                items, data_dir, args.address, args.workers, args.ray_files,
+                on_done=lambda it, s: bar.update(1), on_fail=report,
+            )  # fmt: skip
+        else:
+            run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+    if any((it.run_dir / "summary.json").exists() for it in items):
+        print(format_table(aggregate(collect(out))))
+    if failed:
+        print(
+            f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):",
+            file=sys.stderr,
+        )
+        for line in failed:
+            print(f"  {line}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -152,6 +176,11 @@ def register(sub: Subparsers) -> None:
     tr.add_argument("--out", help="new run directory")
     tr.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
     tr.add_argument("--resume", default=None, metavar="DIR", help="continue a killed run")
+    tr.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write TensorBoard event files beside metrics.jsonl (needs rbsl_lab[tensorboard])",
+    )
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
@@ -167,7 +196,7 @@ def register(sub: Subparsers) -> None:
     ev.add_argument("--json", action="store_true", help="print JSON")
     ev.set_defaults(func=_cmd_eval)
 
-    sw = sub.add_parser("sweep", help="a grid of runs on a process pool (finished runs skipped, others resumed)")
+    sw = sub.add_parser("sweep", help="a grid of runs on a process pool or Ray (finished runs skipped, others resumed)")
     sw.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl", help="comma-separated algorithms")
     sw.add_argument("--tasks", default="push", help="comma-separated tasks")
     sw.add_argument("--mixes", default="0.5-0.5", help="comma-separated mixtures")
@@ -178,6 +207,18 @@ def register(sub: Subparsers) -> None:
     sw.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
     sw.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
     sw.add_argument("--out", required=True, help="folder for the run directories")
+    sw.add_argument(
+        "--backend", default="local", choices=["local", "ray"], help="local process pool (default) or Ray tasks"
+    )
+    sw.add_argument(
+        "--address", default=None, help="Ray: a cluster's address (default: start a local Ray instance on 127.0.0.1)"
+    )
+    sw.add_argument(
+        "--ray-files",
+        default="shared",
+        choices=["shared", "copy"],
+        help="Ray: run directories on a file system every node shares (default), or copied back per run",
+    )
     sw.set_defaults(func=_cmd_sweep)
 
     demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
