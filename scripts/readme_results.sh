@@ -16,6 +16,14 @@ part="${2:-all}"
 lab=.venv/bin/rbsl-lab
 seeds=0,1,2
 
+# evaluate OUT.json RUN_DIR [eval flags]: rbsl-lab eval --json into OUT.json, once (written whole or not at all)
+evaluate() {
+  local out="$1"
+  shift
+  [ -f "$out" ] && return 0
+  $lab eval "$@" --json > "$out.tmp" && mv "$out.tmp" "$out"
+}
+
 if [ "$part" = reach ] || [ "$part" = all ]; then
   $lab sweep --algos gcsl,wgcsl,gofar,amlag,rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --out "$root/reach"
   $lab sweep --algos rbsl --tasks reach --mixes 0.1-0.9 --seeds $seeds --set filtering=release --out "$root/reach_filtering"
@@ -23,7 +31,7 @@ if [ "$part" = reach ] || [ "$part" = all ]; then
   for d in reach reach_filtering reach_release; do
     $lab table "$root/$d"
     for run in "$root/$d"/rbsl_*; do
-      [ -f "$run/evals_readme_pi_g.json" ] || $lab eval "$run" --no-recovery --json > "$run/evals_readme_pi_g.json"
+      evaluate "$run/evals_readme_pi_g.json" "$run" --no-recovery
     done
     .venv/bin/python scripts/limit_table.py "$root/$d"/rbsl_*
   done
@@ -47,10 +55,8 @@ if [ "$part" = push ] || [ "$part" = all ]; then
   $lab sweep --algos rbsl,wgcsl --tasks push --mixes 1-0 --seeds $seeds "${big[@]}" --data-dir "$data" --out "$root/push"
   $lab table "$root/push"
   for run in "$root"/push/rbsl_*; do
-    [ -f "$run/evals_readme_pi_g.json" ] || $lab eval "$run" --no-recovery --json > "$run/evals_readme_pi_g.json"
-    for l in 0.5 1 3; do
-      [ -f "$run/evals_readme_l$l.json" ] || $lab eval "$run" --limit "$l" --json > "$run/evals_readme_l$l.json"
-    done
+    evaluate "$run/evals_readme_pi_g.json" "$run" --no-recovery
+    for l in 0.5 1 3; do evaluate "$run/evals_readme_l$l.json" "$run" --limit "$l"; done
   done
   .venv/bin/python scripts/limit_table.py "$root"/push/rbsl_*
 fi
