@@ -12,14 +12,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from rbsl_lab.cli import datasets, results, tasks, training, viz
+from rbsl_lab.cli import datasets, exercises, results, tasks, training, viz
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
 
 __all__ = ["EXIT_USAGE", "build_parser", "main"]
 
 # The order of the subcommands in ``rbsl-lab --help``.
-_GROUPS = (tasks.register, datasets.register, training.register, results.register, viz.register)
+_GROUPS = (tasks.register, datasets.register, training.register, results.register, viz.register, exercises.register)
 
 
 def build_parser() -> argparse.ArgumentParser:

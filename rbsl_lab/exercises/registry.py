@@ -1,0 +1,415 @@
+"""The classroom exercises: one per idea of the paper, each with fixed and random test cases.
+
+An :class:`Exercise` names the function a student writes (its name is the exercise's name),
+the notebook it belongs to, a hint, and its cases: a few fixed ones that each test one point of
+the definition (a boundary, a rule, a clamp), named so a failure says what is wrong, plus
+random ones drawn from a fixed seed. The expected values come from
+:mod:`rbsl_lab.exercises.references` (the library's own code) at check time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rbsl_lab.errors import InvalidOptionError
+from rbsl_lab.exercises import references as ref
+
+Inputs = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One test case: a name that says what it tests, and the keyword arguments."""
+
+    name: str
+    inputs: Inputs
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """One exercise.
+
+    Attributes:
+        name: The function the student writes (and the exercise's id).
+        notebook: The notebook it belongs to (its file stem, e.g. ``"02_relabeling"``).
+        signature: The call, as shown to the student.
+        summary: One line: what the function computes.
+        hint: Shown with a failure.
+        reference: The reference answer.
+        fixed: The fixed cases.
+        random: Draws one random case from a generator.
+        n_random: How many random cases.
+        atol: Absolute tolerance of a numeric comparison.
+    """
+
+    name: str
+    notebook: str
+    signature: str
+    summary: str
+    hint: str
+    reference: Callable[..., Any]
+    fixed: Callable[[], list[Case]]
+    random: Callable[[np.random.Generator], Inputs]
+    n_random: int = 5
+    atol: float = 1e-6
+
+    def cases(self, seed: int = 0) -> list[Case]:
+        """The fixed cases, then ``n_random`` random ones from ``seed``."""
+        rng = np.random.default_rng(seed)
+        drawn = [Case(f"random case {i + 1} (seed {seed})", self.random(rng)) for i in range(self.n_random)]
+        return self.fixed() + drawn
+
+
+def _f32(x: Any) -> np.ndarray[Any, Any]:
+    return np.asarray(x, dtype=np.float32)
+
+
+# ---- 00 tour: the cost box -------------------------------------------------------------------
+
+
+def _box_fixed() -> list[Case]:
+    hw = _f32([0.09, 0.09, 0.11])
+    o = _f32([[1.3, 0.75, 0.5]])
+    return [
+        Case("point at the obstacle centre (inside)", {"point": o.copy(), "obstacle": o, "half_width": hw}),
+        Case(
+            "point exactly on the box's x face (the boundary counts as inside)",
+            {"point": _f32([[1.3 + 0.0625, 0.75, 0.5]]), "obstacle": o, "half_width": _f32([0.0625, 0.09, 0.11])},
+        ),
+        Case(
+            "point inside on x and y but above the box on z",
+            {"point": _f32([[1.3, 0.75, 0.65]]), "obstacle": o, "half_width": hw},
+        ),
+        Case(
+            "point below-left of the obstacle (negative offsets)",
+            {"point": _f32([[1.25, 0.7, 0.45]]), "obstacle": o, "half_width": hw},
+        ),
+    ]
+
+
+def _box_random(rng: np.random.Generator) -> Inputs:
+    n = int(rng.integers(5, 30))
+    o = rng.uniform(0.4, 1.4, size=(n, 3)).astype(np.float32)
+    return {
+        "point": (o + rng.uniform(-0.2, 0.2, size=(n, 3))).astype(np.float32),
+        "obstacle": o,
+        "half_width": rng.uniform(0.05, 0.15, size=3).astype(np.float32),
+    }
+
+
+# ---- 01 data: D_rec and eq. 12 ---------------------------------------------------------------
+
+
+def _filter_fixed() -> list[Case]:
+    r = _f32([[0, 0, 1, 1], [0, 0, 0, 0], [0, 1, 1, 1], [0, 0, 0, 0]])
+    c = _f32([[0, 1, 0, 0], [1, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
+    return [
+        Case(
+            "four episodes: success with cost, cost without success, success without cost, neither",
+            {"r": r, "c": c, "gamma": 0.98},
+        ),
+        Case(
+            "a single success on the last step still counts",
+            {"r": _f32([[0, 0, 0, 1]]), "c": _f32([[1, 0, 0, 0]]), "gamma": 0.98},
+        ),
+    ]
+
+
+def _filter_random(rng: np.random.Generator) -> Inputs:
+    n, t = int(rng.integers(4, 20)), int(rng.integers(3, 12))
+    return {
+        "r": (rng.random((n, t)) < 0.15).astype(np.float32),
+        "c": (rng.random((n, t)) < 0.15).astype(np.float32),
+        "gamma": float(rng.uniform(0.9, 0.99)),
+    }
+
+
+def _shape_fixed() -> list[Case]:
+    return [
+        Case("one unsafe stretch in the middle: 0 1 1 0 0", {"c": _f32([[0, 1, 1, 0, 0]])}),
+        Case("unsafe until the end: the last step keeps its cost", {"c": _f32([[0, 0, 1, 1, 1]])}),
+        Case("two one-step visits: 1 0 1 0 0", {"c": _f32([[1, 0, 1, 0, 0]])}),
+        Case("a safe episode is unchanged", {"c": _f32([[0, 0, 0, 0, 0]])}),
+    ]
+
+
+def _shape_random(rng: np.random.Generator) -> Inputs:
+    n, t = int(rng.integers(2, 8)), int(rng.integers(4, 15))
+    return {"c": (rng.random((n, t)) < 0.4).astype(np.float32)}
+
+
+# ---- 02 relabeling: eq. 6 --------------------------------------------------------------------
+
+
+def _future_fixed() -> list[Case]:
+    return [
+        Case("u = 0 gives the very next state, t + 1", {"t": np.array([0, 3, 7]), "u_future": np.zeros(3), "horizon": 8}),
+        Case(
+            "u just below 1 gives the last state, T",
+            {"t": np.array([0, 3, 7]), "u_future": np.full(3, 0.999), "horizon": 8},
+        ),
+        Case("the middle of the range", {"t": np.array([2]), "u_future": np.array([0.5]), "horizon": 10}),
+    ]
+
+
+def _future_random(rng: np.random.Generator) -> Inputs:
+    horizon = int(rng.integers(5, 60))
+    b = int(rng.integers(5, 40))
+    return {"t": rng.integers(0, horizon, size=b), "u_future": rng.random(b), "horizon": horizon}
+
+
+def _episodes(rng: np.random.Generator, n: int, horizon: int) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
+    ag = rng.uniform(0.0, 1.0, size=(n, horizon + 1, 3)).astype(np.float32)
+    g = np.repeat(rng.uniform(0.0, 1.0, size=(n, 1, 3)), horizon, axis=1).astype(np.float32)
+    return ag, g
+
+
+def _goals_fixed() -> list[Case]:
+    rng = np.random.default_rng(12)
+    ag, g = _episodes(rng, 2, 4)
+    base = {"ag": ag, "g": g, "ep": np.array([0, 1]), "t": np.array([1, 1]), "t_future": np.array([3, 3])}
+    return [
+        Case(
+            "relabelled (u < prob) on a safe episode takes ag[ep, t']",
+            {**base, "u_relabel": np.array([0.1, 0.1]), "prob": 0.5, "unsafe_end": np.array([False, False])},
+        ),
+        Case(
+            "not relabelled (u >= prob) keeps the original goal g[ep, t]",
+            {**base, "u_relabel": np.array([0.7, 0.9]), "prob": 0.5, "unsafe_end": np.array([False, False])},
+        ),
+        Case(
+            "an episode that ends unsafe keeps its goal even when u < prob",
+            {**base, "u_relabel": np.array([0.1, 0.1]), "prob": 0.5, "unsafe_end": np.array([False, True])},
+        ),
+    ]
+
+
+def _goals_random(rng: np.random.Generator) -> Inputs:
+    n, horizon, b = int(rng.integers(2, 6)), int(rng.integers(3, 10)), int(rng.integers(4, 20))
+    ag, g = _episodes(rng, n, horizon)
+    t = rng.integers(0, horizon, size=b)
+    return {
+        "ag": ag,
+        "g": g,
+        "ep": rng.integers(0, n, size=b),
+        "t": t,
+        "t_future": t + 1 + rng.integers(0, horizon - t),
+        "u_relabel": rng.random(b),
+        "prob": float(rng.uniform(0.3, 1.0)),
+        "unsafe_end": rng.random(n) < 0.4,
+    }
+
+
+# ---- 03 weights: eq. 7 and the queue ---------------------------------------------------------
+
+
+def _weight_fixed() -> list[Case]:
+    return [
+        Case(
+            "A above A_hat, no offset: just clip(exp(A))",
+            {"adv": np.array([0.5]), "offset": np.array([0]), "gamma": 0.98, "threshold": 0.0},
+        ),
+        Case(
+            "a large advantage is clipped at 10",
+            {"adv": np.array([5.0]), "offset": np.array([0]), "gamma": 0.98, "threshold": 0.0},
+        ),
+        Case(
+            "A at or below A_hat gets the factor 0.05",
+            {"adv": np.array([0.0, -0.5]), "offset": np.array([0, 0]), "gamma": 0.98, "threshold": 0.0},
+        ),
+        Case(
+            "a goal 10 steps ahead is discounted by gamma^10",
+            {"adv": np.array([1.0]), "offset": np.array([10]), "gamma": 0.9, "threshold": 0.0},
+        ),
+    ]
+
+
+def _weight_random(rng: np.random.Generator) -> Inputs:
+    b = int(rng.integers(5, 40))
+    return {
+        "adv": rng.normal(0.0, 1.5, size=b),
+        "offset": rng.integers(0, 50, size=b),
+        "gamma": float(rng.uniform(0.9, 0.99)),
+        "threshold": float(rng.normal(0.0, 0.5)),
+    }
+
+
+def _pct_fixed() -> list[Case]:
+    return [
+        Case("k = 50 of 1..5 is the median, 3", {"values": np.array([5.0, 1.0, 4.0, 2.0, 3.0]), "k": 50.0}),
+        Case("k = 80 of 0..4 interpolates between order statistics: 3.2", {"values": np.arange(5.0), "k": 80.0}),
+        Case("k = 0 is the minimum", {"values": np.array([2.0, -1.0, 7.0]), "k": 0.0}),
+    ]
+
+
+def _pct_random(rng: np.random.Generator) -> Inputs:
+    return {"values": rng.normal(size=int(rng.integers(3, 200))), "k": float(rng.uniform(0.0, 100.0))}
+
+
+# ---- 04 cost critic: eq. 9 -------------------------------------------------------------------
+
+
+def _qc_fixed() -> list[Case]:
+    return [
+        Case("a safe step: gamma * Q_C'", {"c": np.array([0.0]), "q_next": np.array([0.5]), "gamma": 0.98}),
+        Case(
+            "a violating step is absorbing: the target is 1 whatever Q_C' is",
+            {"c": np.array([1.0, 1.0]), "q_next": np.array([0.0, 0.9]), "gamma": 0.98},
+        ),
+        Case(
+            "a target network's estimate outside [0, 1] is clamped",
+            {"c": np.array([0.0, 0.0]), "q_next": np.array([1.5, -0.3]), "gamma": 0.98},
+        ),
+    ]
+
+
+def _qc_random(rng: np.random.Generator) -> Inputs:
+    b = int(rng.integers(5, 40))
+    return {
+        "c": (rng.random(b) < 0.3).astype(np.float64),
+        "q_next": rng.uniform(-0.2, 1.2, size=b),
+        "gamma": float(rng.uniform(0.9, 0.99)),
+    }
+
+
+# ---- 05 recovery: the negative-action penalty ------------------------------------------------
+
+
+def _pen_fixed() -> list[Case]:
+    return [
+        Case("all values zero: no penalty", {"q_neg": np.zeros(4)}),
+        Case("negative values are penalised too (squared error towards 0)", {"q_neg": np.array([-2.0, 0.0])}),
+        Case("mixed signs", {"q_neg": np.array([1.0, -1.0, 3.0])}),
+    ]
+
+
+def _pen_random(rng: np.random.Generator) -> Inputs:
+    return {"q_neg": rng.normal(0.0, 2.0, size=int(rng.integers(3, 50)))}
+
+
+# ---- 06 switching: eq. 5 ---------------------------------------------------------------------
+
+
+def _switch_fixed() -> list[Case]:
+    return [
+        Case("below, above", {"q_c": np.array([0.1, 0.9]), "limit": 0.559}),
+        Case("Q_C exactly at the limit stays with pi_g (eq. 5 uses <=)", {"q_c": np.array([0.5]), "limit": 0.5}),
+        Case("a limit of 0 hands over every state with any risk", {"q_c": np.array([0.0, 1e-3, 0.2]), "limit": 0.0}),
+    ]
+
+
+def _switch_random(rng: np.random.Generator) -> Inputs:
+    return {"q_c": rng.uniform(0.0, 1.0, size=int(rng.integers(5, 50))), "limit": float(rng.uniform(0.0, 1.0))}
+
+
+# ---- 07 baselines: eq. 8's TD3+BC term -------------------------------------------------------
+
+
+def _td3_fixed() -> list[Case]:
+    return [
+        Case("all Q equal and positive: -alpha", {"q_pi": np.array([2.0, 2.0]), "alpha": 1.0}),
+        Case("the scale is mean |Q|, so negative Q's count", {"q_pi": np.array([-1.0, 3.0]), "alpha": 2.5}),
+        Case("alpha = 0 switches the term off", {"q_pi": np.array([1.0, 4.0]), "alpha": 0.0}),
+    ]
+
+
+def _td3_random(rng: np.random.Generator) -> Inputs:
+    return {"q_pi": rng.normal(0.5, 2.0, size=int(rng.integers(3, 50))), "alpha": float(rng.uniform(0.1, 5.0))}
+
+
+EXERCISES: dict[str, Exercise] = {
+    e.name: e
+    for e in (
+        Exercise(
+            "in_cost_box", "00_tour", "in_cost_box(point, obstacle, half_width) -> bool array (N,)",
+            "whether each point (N, 3) lies in the box |p - o| <= half_width on every axis",
+            "compare the absolute offset with the half-widths axis by axis; every axis must hold, and the "
+            "boundary itself counts as inside (<=)",
+            ref.in_cost_box, _box_fixed, _box_random,
+        ),
+        Exercise(
+            "recovery_filter", "01_data", "recovery_filter(r, c, gamma) -> bool array (N,)",
+            "which trajectories form D_rec: discounted return R > 0 and discounted cost return C > 0",
+            "D_rec is taken from D_e: an episode needs some reward (R > 0) AND some cost (C > 0); "
+            "sum gamma^t x_t over the last axis",
+            ref.recovery_filter, _filter_fixed, _filter_random,
+        ),
+        Exercise(
+            "shaped_costs", "01_data", "shaped_costs(c) -> float array (N, T)",
+            "eq. 12: c'_t = c_t - 1 where c_t = 1 and c_(t+1) = 0, else c_t",
+            "only the LAST cost step of an unsafe stretch (the one followed by a safe step) becomes 0; the "
+            "final step of the episode has no successor and keeps its cost",
+            ref.shaped_costs, _shape_fixed, _shape_random,
+        ),
+        Exercise(
+            "future_index", "02_relabeling", "future_index(t, u_future, horizon) -> int array (B,)",
+            "eq. 6's future index t' uniform in t+1 .. T from a uniform u in [0, 1)",
+            "there are T - t choices, t+1 .. T: t' = t + 1 + floor(u * (T - t))",
+            ref.future_index, _future_fixed, _future_random,
+        ),
+        Exercise(
+            "relabel_goals", "02_relabeling",
+            "relabel_goals(ag, g, ep, t, t_future, u_relabel, prob, unsafe_end) -> float array (B, 3)",
+            "eq. 6's goals with the unsafe-ending rule",
+            "relabel where u_relabel < prob AND the episode does not end unsafe; a relabelled goal is "
+            "ag[ep, t_future], a kept one g[ep, t]",
+            ref.relabel_goals, _goals_fixed, _goals_random,
+        ),
+        Exercise(
+            "wgcsl_weight", "03_weights", "wgcsl_weight(adv, offset, gamma, threshold) -> float array (B,)",
+            "eq. 7: gamma^offset * clip(exp(A), 0, 10) * eps(A), eps(A) = 1 if A > A_hat else 0.05",
+            "three factors multiplied: the discount of the goal's distance, the clipped exponential "
+            "advantage, and 0.05 for samples whose advantage is not ABOVE the threshold",
+            ref.wgcsl_weight, _weight_fixed, _weight_random,
+        ),
+        Exercise(
+            "percentile_threshold", "03_weights", "percentile_threshold(values, k) -> float",
+            "the k-th percentile of the queue's advantages, linearly interpolated (A_hat of eq. 7)",
+            "sort the values; the position is k / 100 * (n - 1); interpolate between the two order "
+            "statistics around it (numpy's default percentile)",
+            ref.percentile_threshold, _pct_fixed, _pct_random, atol=1e-5,
+        ),
+        Exercise(
+            "q_c_target", "04_cost_critic", "q_c_target(c, q_next, gamma) -> float array (B,)",
+            "eq. 9's target c + (1 - c) * gamma * Q_C', clamped to [0, 1]",
+            "a violating step (c = 1) ends the accumulation: the (1 - c) factor; then clamp to Q_C's range "
+            "[0, 1]",
+            ref.q_c_target, _qc_fixed, _qc_random,
+        ),
+        Exercise(
+            "zero_target_penalty", "05_recovery", "zero_target_penalty(q_neg) -> float",
+            "the paper's negative-action penalty: Q_r of the sampled action pushed towards 0",
+            "a squared error towards a target of 0, averaged over the batch",
+            ref.zero_target_penalty, _pen_fixed, _pen_random,
+        ),
+        Exercise(
+            "switch_mask", "06_switching", "switch_mask(q_c, limit) -> bool array (B,)",
+            "eq. 5: True where the recovery policy acts (Q_C > l')",
+            "pi_g keeps acting while Q_C <= l'; the recovery policy takes over strictly above it",
+            ref.switch_mask, _switch_fixed, _switch_random,
+        ),
+        Exercise(
+            "td3bc_term", "07_baselines", "td3bc_term(q_pi, alpha) -> float",
+            "eq. 8's Q term: -alpha / mean|Q| * mean Q",
+            "the loss is minimised, so the term is negative for a good Q; normalise alpha by the mean "
+            "ABSOLUTE value of Q",
+            ref.td3bc_term, _td3_fixed, _td3_random,
+        ),
+    )
+}
+
+
+def get_exercise(name: str) -> Exercise:
+    """The exercise called ``name`` (an :class:`~rbsl_lab.errors.InvalidOptionError` if unknown)."""
+    if name not in EXERCISES:
+        raise InvalidOptionError(f"unknown exercise {name!r}; valid: {', '.join(EXERCISES)}")
+    return EXERCISES[name]
+
+
+def notebook_exercises(notebook: str) -> list[str]:
+    """The exercises of a notebook (by file stem), in order."""
+    return [e.name for e in EXERCISES.values() if e.notebook == notebook]
