@@ -51,9 +51,9 @@ WRONG: dict[str, list[Any]] = {
     "wgcsl_weight": [
         lambda adv, offset, gamma, threshold: gamma**offset * np.exp(adv) * np.where(adv > threshold, 1, 0.05),
         lambda adv, offset, gamma, threshold: gamma**offset * np.minimum(np.exp(adv), 10),  # no eps
-        lambda adv, offset, gamma, threshold: gamma**offset
-        * np.minimum(np.exp(adv), 10)
-        * np.where(adv >= threshold, 1, 0.05),  # >=
+        lambda adv, offset, gamma, threshold: (
+            gamma**offset * np.minimum(np.exp(adv), 10) * np.where(adv >= threshold, 1, 0.05)
+        ),  # >=
     ],
     "percentile_threshold": [
         lambda values, k: float(np.percentile(values, k, method="lower")),

@@ -104,20 +104,24 @@ def run_check(function: Callable[..., Any], exercise: str | None = None, seed: i
     Returns:
         The result (status, failing case, message).
     """
-    ex = get_exercise(exercise or getattr(function, "__name__", ""))
+    ex = get_exercise(exercise or str(getattr(function, "__name__", "")))
     cases = ex.cases(seed)
     for case in cases:
         expected = ex.reference(**copy.deepcopy(case.inputs))
         try:
             got = function(**copy.deepcopy(case.inputs))
         except NotImplementedError:
-            return CheckResult(ex.name, "not done", "", f"… {ex.name}: not done yet (the function still raises NotImplementedError)")
+            return CheckResult(
+                ex.name, "not done", "", f"… {ex.name}: not done yet (the function still raises NotImplementedError)"
+            )
         except Exception as exc:
             return _failure(ex, case, f"your function raised {type(exc).__name__}: {exc}", expected, "(an exception)")
         why = _compare(expected, got, ex.atol)
         if why:
             return _failure(ex, case, why, expected, got)
-    return CheckResult(ex.name, "pass", "", f"✓ {ex.name}: all {len(cases)} cases pass ({len(ex.fixed())} fixed, {ex.n_random} random)")
+    return CheckResult(
+        ex.name, "pass", "", f"✓ {ex.name}: all {len(cases)} cases pass ({len(ex.fixed())} fixed, {ex.n_random} random)"
+    )
 
 
 def check(function: Callable[..., Any], exercise: str | None = None, seed: int = 0) -> None:

@@ -182,7 +182,10 @@ def format_table(grades: list[Grade]) -> str:
     head = "student".ljust(width) + "  " + "  ".join(exercises) + "  passed"
     lines = [head]
     for s in students:
-        marks = [("pass" if cell.get((s, e)) == "pass" else "FAIL" if (s, e) in cell else "-").ljust(len(e)) for e in exercises]
+        marks = [
+            ("pass" if cell.get((s, e)) == "pass" else "FAIL" if (s, e) in cell else "-").ljust(len(e))
+            for e in exercises
+        ]
         n_pass = sum(1 for e in exercises if cell.get((s, e)) == "pass")
         n_all = sum(1 for e in exercises if (s, e) in cell)
         lines.append(s.ljust(width) + "  " + "  ".join(marks) + f"  {n_pass}/{n_all}")

@@ -147,7 +147,9 @@ def _shape_random(rng: np.random.Generator) -> Inputs:
 
 def _future_fixed() -> list[Case]:
     return [
-        Case("u = 0 gives the very next state, t + 1", {"t": np.array([0, 3, 7]), "u_future": np.zeros(3), "horizon": 8}),
+        Case(
+            "u = 0 gives the very next state, t + 1", {"t": np.array([0, 3, 7]), "u_future": np.zeros(3), "horizon": 8}
+        ),
         Case(
             "u just below 1 gives the last state, T",
             {"t": np.array([0, 3, 7]), "u_future": np.full(3, 0.999), "horizon": 8},
@@ -325,79 +327,122 @@ EXERCISES: dict[str, Exercise] = {
     e.name: e
     for e in (
         Exercise(
-            "in_cost_box", "00_tour", "in_cost_box(point, obstacle, half_width) -> bool array (N,)",
+            "in_cost_box",
+            "00_tour",
+            "in_cost_box(point, obstacle, half_width) -> bool array (N,)",
             "whether each point (N, 3) lies in the box |p - o| <= half_width on every axis",
             "compare the absolute offset with the half-widths axis by axis; every axis must hold, and the "
             "boundary itself counts as inside (<=)",
-            ref.in_cost_box, _box_fixed, _box_random,
+            ref.in_cost_box,
+            _box_fixed,
+            _box_random,
         ),
         Exercise(
-            "recovery_filter", "01_data", "recovery_filter(r, c, gamma) -> bool array (N,)",
+            "recovery_filter",
+            "01_data",
+            "recovery_filter(r, c, gamma) -> bool array (N,)",
             "which trajectories form D_rec: discounted return R > 0 and discounted cost return C > 0",
             "D_rec is taken from D_e: an episode needs some reward (R > 0) AND some cost (C > 0); "
             "sum gamma^t x_t over the last axis",
-            ref.recovery_filter, _filter_fixed, _filter_random,
+            ref.recovery_filter,
+            _filter_fixed,
+            _filter_random,
         ),
         Exercise(
-            "shaped_costs", "01_data", "shaped_costs(c) -> float array (N, T)",
+            "shaped_costs",
+            "01_data",
+            "shaped_costs(c) -> float array (N, T)",
             "eq. 12: c'_t = c_t - 1 where c_t = 1 and c_(t+1) = 0, else c_t",
             "only the LAST cost step of an unsafe stretch (the one followed by a safe step) becomes 0; the "
             "final step of the episode has no successor and keeps its cost",
-            ref.shaped_costs, _shape_fixed, _shape_random,
+            ref.shaped_costs,
+            _shape_fixed,
+            _shape_random,
         ),
         Exercise(
-            "future_index", "02_relabeling", "future_index(t, u_future, horizon) -> int array (B,)",
+            "future_index",
+            "02_relabeling",
+            "future_index(t, u_future, horizon) -> int array (B,)",
             "eq. 6's future index t' uniform in t+1 .. T from a uniform u in [0, 1)",
             "there are T - t choices, t+1 .. T: t' = t + 1 + floor(u * (T - t))",
-            ref.future_index, _future_fixed, _future_random,
+            ref.future_index,
+            _future_fixed,
+            _future_random,
         ),
         Exercise(
-            "relabel_goals", "02_relabeling",
+            "relabel_goals",
+            "02_relabeling",
             "relabel_goals(ag, g, ep, t, t_future, u_relabel, prob, unsafe_end) -> float array (B, 3)",
             "eq. 6's goals with the unsafe-ending rule",
             "relabel where u_relabel < prob AND the episode does not end unsafe; a relabelled goal is "
             "ag[ep, t_future], a kept one g[ep, t]",
-            ref.relabel_goals, _goals_fixed, _goals_random,
+            ref.relabel_goals,
+            _goals_fixed,
+            _goals_random,
         ),
         Exercise(
-            "wgcsl_weight", "03_weights", "wgcsl_weight(adv, offset, gamma, threshold) -> float array (B,)",
+            "wgcsl_weight",
+            "03_weights",
+            "wgcsl_weight(adv, offset, gamma, threshold) -> float array (B,)",
             "eq. 7: gamma^offset * clip(exp(A), 0, 10) * eps(A), eps(A) = 1 if A > A_hat else 0.05",
             "three factors multiplied: the discount of the goal's distance, the clipped exponential "
             "advantage, and 0.05 for samples whose advantage is not ABOVE the threshold",
-            ref.wgcsl_weight, _weight_fixed, _weight_random,
+            ref.wgcsl_weight,
+            _weight_fixed,
+            _weight_random,
         ),
         Exercise(
-            "percentile_threshold", "03_weights", "percentile_threshold(values, k) -> float",
+            "percentile_threshold",
+            "03_weights",
+            "percentile_threshold(values, k) -> float",
             "the k-th percentile of the queue's advantages, linearly interpolated (A_hat of eq. 7)",
             "sort the values; the position is k / 100 * (n - 1); interpolate between the two order "
             "statistics around it (numpy's default percentile)",
-            ref.percentile_threshold, _pct_fixed, _pct_random, atol=1e-5,
+            ref.percentile_threshold,
+            _pct_fixed,
+            _pct_random,
+            atol=1e-5,
         ),
         Exercise(
-            "q_c_target", "04_cost_critic", "q_c_target(c, q_next, gamma) -> float array (B,)",
+            "q_c_target",
+            "04_cost_critic",
+            "q_c_target(c, q_next, gamma) -> float array (B,)",
             "eq. 9's target c + (1 - c) * gamma * Q_C', clamped to [0, 1]",
-            "a violating step (c = 1) ends the accumulation: the (1 - c) factor; then clamp to Q_C's range "
-            "[0, 1]",
-            ref.q_c_target, _qc_fixed, _qc_random,
+            "a violating step (c = 1) ends the accumulation: the (1 - c) factor; then clamp to Q_C's range [0, 1]",
+            ref.q_c_target,
+            _qc_fixed,
+            _qc_random,
         ),
         Exercise(
-            "zero_target_penalty", "05_recovery", "zero_target_penalty(q_neg) -> float",
+            "zero_target_penalty",
+            "05_recovery",
+            "zero_target_penalty(q_neg) -> float",
             "the paper's negative-action penalty: Q_r of the sampled action pushed towards 0",
             "a squared error towards a target of 0, averaged over the batch",
-            ref.zero_target_penalty, _pen_fixed, _pen_random,
+            ref.zero_target_penalty,
+            _pen_fixed,
+            _pen_random,
         ),
         Exercise(
-            "switch_mask", "06_switching", "switch_mask(q_c, limit) -> bool array (B,)",
+            "switch_mask",
+            "06_switching",
+            "switch_mask(q_c, limit) -> bool array (B,)",
             "eq. 5: True where the recovery policy acts (Q_C > l')",
             "pi_g keeps acting while Q_C <= l'; the recovery policy takes over strictly above it",
-            ref.switch_mask, _switch_fixed, _switch_random,
+            ref.switch_mask,
+            _switch_fixed,
+            _switch_random,
         ),
         Exercise(
-            "td3bc_term", "07_baselines", "td3bc_term(q_pi, alpha) -> float",
+            "td3bc_term",
+            "07_baselines",
+            "td3bc_term(q_pi, alpha) -> float",
             "eq. 8's Q term: -alpha / mean|Q| * mean Q",
             "the loss is minimised, so the term is negative for a good Q; normalise alpha by the mean "
             "ABSOLUTE value of Q",
-            ref.td3bc_term, _td3_fixed, _td3_random,
+            ref.td3bc_term,
+            _td3_fixed,
+            _td3_random,
         ),
     )
 }
