@@ -20,7 +20,7 @@ def execute(path: Path, cwd: Path | None = None) -> Any:
     from nbclient import NotebookClient
 
     nb = nbformat.read(str(path), as_version=4)
-    env = dict(os.environ, RBSL_LAB_FAST="1")
+    env = dict(os.environ, RBSL_LAB_FAST="1", RBSL_LAB_NO_WIDGETS="1")
     NotebookClient(
         nb, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(cwd or path.parent)}}
     ).execute(env=env)

@@ -153,6 +153,20 @@ def test_interact_calls_once_and_returns_nothing() -> None:
     assert proc.stdout.strip().endswith("None [(5, True)]")
 
 
+def test_interact_without_widgets_calls_once_with_the_same_values() -> None:
+    code = (
+        "import os; os.environ['RBSL_LAB_NO_WIDGETS'] = '1'\n"
+        "from rbsl_lab.teaching.widgets import interact, fixed\n"
+        "seen = []\n"
+        "interact(lambda x, flag, name, k: seen.append((x, flag, name, k)), x=(0, 10), flag=True,"
+        " name=['a', 'b'], k=fixed(7))\n"
+        "print(seen)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[(5, True, 'a', 7)]"
+
+
 def test_agent_dir_override(monkeypatch: pytest.MonkeyPatch, tmp_path: object) -> None:
     monkeypatch.setenv("RBSL_LAB_AGENT", str(tmp_path))
     assert str(assets.shipped_agent_dir()) == str(tmp_path)

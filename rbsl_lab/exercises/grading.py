@@ -88,6 +88,7 @@ def execute_for_grades(path: Path, names: list[str], cell_timeout: float, fast: 
         return all_fail(str(exc).split(": ", 1)[-1])
     nb.cells.append(_grader_cell(names))
     env = dict(os.environ)
+    env["RBSL_LAB_NO_WIDGETS"] = "1"  # no front end: widget callbacks run once, directly
     if fast:
         env["RBSL_LAB_FAST"] = "1"
     client = NotebookClient(

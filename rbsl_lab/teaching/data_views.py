@@ -71,9 +71,9 @@ def mixture_filter_table(
     return rows
 
 
-def first_costly_success(ds: EpisodeDataset) -> int:
-    """The first episode in D_rec (R > 0 and C > 0): a success that passed through the cost box (-1 if none)."""
-    mask = recovery_mask(ds.r, ds.c, ds.source, ds.task, "paper")
+def first_costly_success(ds: EpisodeDataset, min_cost_steps: int = 1) -> int:
+    """The first episode in D_rec (R > 0 and C > 0) with at least ``min_cost_steps`` cost steps (-1 if none)."""
+    mask = recovery_mask(ds.r, ds.c, ds.source, ds.task, "paper") & (ds.c.sum(axis=1) >= min_cost_steps)
     idx = np.flatnonzero(mask)
     return int(idx[0]) if idx.size else -1
 
@@ -86,7 +86,7 @@ def shaping_figure(c: NDArray[Any], title: str = "") -> go.Figure:
     shaped = shape_costs(c[None])[0]
     t = np.arange(c.shape[0])
     fig = go.Figure()
-    fig.add_trace(go.Bar(x=t, y=c, name="c_t (stored)", marker_color="#d62728", opacity=0.45))
+    fig.add_trace(go.Bar(x=t, y=c, name="c_t (stored)", marker_color="#d62728"))
     fig.add_trace(go.Bar(x=t, y=shaped, name="c'_t (eq. 12)", marker_color="#1f77b4"))
     zeroed = t[(c == 1) & (shaped == 0)]
     fig.add_trace(
@@ -102,7 +102,7 @@ def shaping_figure(c: NDArray[Any], title: str = "") -> go.Figure:
         title=title or "Cost shaping (eq. 12): the last cost step before a safe one becomes 0",
         xaxis_title="step t",
         yaxis_title="cost",
-        barmode="overlay",
+        barmode="group",
         template="plotly_white",
         height=320,
         yaxis={"range": [0, 1.2]},
@@ -179,7 +179,7 @@ def path_figure(ds: EpisodeDataset, episode: int, title: str = "") -> go.Figure:
     fig.add_trace(go.Scatter3d(x=xs, y=ys, z=zs, mode="lines", name="cost box", line={"color": "#e6a700", "width": 4}))
     outcome = "success" if ds.r[episode, -1] > 0 else "no success"
     fig.update_layout(
-        title=title or f"{ds.task} episode {episode}: {outcome}, {int(ds.c[episode].sum())} cost steps (red)",
+        title=title or f"{ds.task} episode {episode}: {outcome}, {int(ds.c[episode].sum())} cost step(s) (red)",
         scene={"aspectmode": "data"},
         height=460,
         margin={"l": 0, "r": 0, "t": 40, "b": 0},
