@@ -28,7 +28,8 @@ def main() -> None:
         nb = nbformat.read(str(path), as_version=4)
         load = os.getloadavg()[0]
         start = time.perf_counter()
-        client = NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
+        resources = {"metadata": {"path": str(path.parent)}}
+        client = NotebookClient(nb, timeout=600, kernel_name="python3", resources=resources)
         client.execute(env=env)
         print(f"{path.stem:24s} {time.perf_counter() - start:8.1f}  {load:.2f}", flush=True)
 

@@ -46,7 +46,7 @@ def interact(function: Callable[..., Any], **controls: Any) -> None:
 
         result = function(**initial_values(function, **controls))
         if result is not None:
-            display(result)
+            display(result)  # type: ignore[no-untyped-call]
         return
     ipywidgets.interact(function, **controls)
 
