@@ -170,3 +170,32 @@ def test_interact_without_widgets_calls_once_with_the_same_values() -> None:
 def test_agent_dir_override(monkeypatch: pytest.MonkeyPatch, tmp_path: object) -> None:
     monkeypatch.setenv("RBSL_LAB_AGENT", str(tmp_path))
     assert str(assets.shipped_agent_dir()) == str(tmp_path)
+
+
+def test_weight_views_on_the_shipped_agent(shipped: tuple[object, object, list[object]]) -> None:
+    from rbsl_lab.teaching.weight_views import (
+        agent_batch,
+        queue_trace,
+        toggled_weight,
+        top_share,
+        weight_toggle_view,
+        with_threshold,
+    )
+    from rbsl_lab.viz.figures import weight_factors
+
+    _, agent, _ = shipped
+    batch = agent_batch(agent, 64)
+    assert batch.o.shape[0] == 64
+    f = weight_factors(agent, batch)  # type: ignore[arg-type]
+    g = with_threshold(f, float(np.median(f["A"])))
+    assert np.array_equal(g["eps(A)"] == 1.0, f["A"] > np.median(f["A"]))
+    assert np.allclose(g["w"], toggled_weight(g, {}))
+    assert np.allclose(toggled_weight(g, {"eps(A)": False}), g["gamma^(t'-t)"] * g["clip(exp(A))"])
+    assert np.all(toggled_weight(g, dict.fromkeys(("gamma^(t'-t)", "clip(exp(A))", "eps(A)"), False)) == 1.0)
+    assert top_share(np.ones(10)) == pytest.approx(0.2)
+    assert top_share(np.array([0.0, 0.0, 0.0, 0.0, 1.0])) == 1.0
+    fig = weight_toggle_view(g, True, True, False)
+    assert fig.layout.title.text.startswith("w = gamma^(t'-t) * clip(exp(A)):")
+    pct, thr = queue_trace(np.arange(100.0), 10, 50, baw_delta=5.0, baw_max=30.0)
+    assert np.allclose(pct, [5, 10, 15, 20, 25, 30, 30, 30, 30, 30])
+    assert np.all(np.diff(pct) >= 0) and thr[-1] > thr[0]
