@@ -199,3 +199,25 @@ def test_weight_views_on_the_shipped_agent(shipped: tuple[object, object, list[o
     pct, thr = queue_trace(np.arange(100.0), 10, 50, baw_delta=5.0, baw_max=30.0)
     assert np.allclose(pct, [5, 10, 15, 20, 25, 30, 30, 30, 30, 30])
     assert np.all(np.diff(pct) >= 0) and thr[-1] > thr[0]
+
+
+def test_recovery_views_on_the_shipped_agent(shipped: tuple[object, object, list[object]]) -> None:
+    import torch
+
+    from rbsl_lab.teaching.recovery_views import SOURCES, action_values, eq10_objective, eq10_view, recovery_batch
+
+    cfg, agent, _ = shipped
+    batch = recovery_batch(agent, 32)
+    assert float(batch.c.max()) <= 1.0 and batch.o.shape[0] == 32
+    vals = action_values(agent, batch)  # type: ignore[arg-type]
+    assert list(vals) == list(SOURCES)
+    with torch.no_grad():
+        direct = agent.recovery.q_r(batch.o, batch.g, batch.u).double().numpy()  # type: ignore[attr-defined]
+    assert np.allclose(vals["data action"]["Q_r"], direct)
+    v = {"Q_r": np.array([2.0, 4.0]), "Q_C": np.array([0.5, 1.5])}
+    assert eq10_objective(v, 10.0, 0.5) == pytest.approx(3.0 - 10.0 * 0.5)
+    assert eq10_objective(v, 0.0, 0.5) == pytest.approx(3.0)
+    fig = eq10_view(vals, 10.0, cfg.q_c_limit)  # type: ignore[attr-defined]
+    scores = [eq10_objective(vals[s], 10.0, cfg.q_c_limit) for s in SOURCES]  # type: ignore[attr-defined]
+    assert np.allclose(fig.data[0].y, scores)
+    assert fig.layout.title.text.endswith(f"highest for {SOURCES[int(np.argmax(scores))]}")
