@@ -221,3 +221,25 @@ def test_recovery_views_on_the_shipped_agent(shipped: tuple[object, object, list
     scores = [eq10_objective(vals[s], 10.0, cfg.q_c_limit) for s in SOURCES]  # type: ignore[attr-defined]
     assert np.allclose(fig.data[0].y, scores)
     assert fig.layout.title.text.endswith(f"highest for {SOURCES[int(np.argmax(scores))]}")
+
+
+def test_baseline_views() -> None:
+    from rbsl_lab.algos.amlag import PIDLagrangian
+    from rbsl_lab.teaching.baseline_views import baseline_weights, effective_share, pid_trace, pid_view
+
+    f = {"A": np.array([-2.0, -0.5, 0.5]), "w": np.array([0.1, 0.2, 3.0])}
+    w = baseline_weights(f)
+    assert np.array_equal(w["GCSL"], np.ones(3))
+    assert np.array_equal(w["WGCSL (eq. 7)"], f["w"])
+    assert np.allclose(w["GoFAR form relu(A + 1)"], [0.0, 0.5, 1.5])
+    assert effective_share(np.ones(5)) == pytest.approx(1.0)
+    assert effective_share(np.array([0.0, 0.0, 0.0, 1.0])) == pytest.approx(0.25)
+    errors = np.array([0.5, 0.5, -0.2, -0.2])
+    pid = PIDLagrangian()
+    assert np.allclose(pid_trace(errors), [pid.update(float(e)) for e in errors])
+    lam = pid_trace(np.full(100, -1.0), ki=0.01, init=10.0)
+    assert lam[0] == pytest.approx(0.01 * (1000.0 - 1.0)) and np.all(np.diff(lam) < 0)
+    fig = pid_view(0.5, -0.5, 10, 0.003, n=20)
+    assert len(fig.data[0].y) == 20 and fig.data[0].y[-1] == pytest.approx(
+        pid_trace(np.where(np.arange(20) < 10, 0.5, -0.5))[-1]
+    )
