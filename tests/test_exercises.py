@@ -77,6 +77,11 @@ WRONG: dict[str, list[Any]] = {
         lambda q_pi, alpha: float(alpha / np.mean(np.abs(q_pi)) * np.mean(q_pi)),  # sign
         lambda q_pi, alpha: float(-alpha / abs(np.mean(q_pi)) * np.mean(q_pi)),  # |mean| instead of mean||
     ],
+    "episode_metrics": [
+        lambda r, c: np.array([np.mean(r.max(axis=1) > 0), c.sum(axis=1).mean()]),  # ever reached
+        lambda r, c: np.array([np.mean(r[:, -1] > 0), _disc(c, 0.98).mean()]),  # discounted cost
+        lambda r, c: np.array([np.mean(r[:, -1] > 0), np.mean(c.sum(axis=1) > 0)]),  # share with cost
+    ],
 }
 
 

@@ -243,3 +243,20 @@ def test_baseline_views() -> None:
     assert len(fig.data[0].y) == 20 and fig.data[0].y[-1] == pytest.approx(
         pid_trace(np.where(np.arange(20) < 10, 0.5, -0.5))[-1]
     )
+
+
+def test_results_views_tabulate_the_shipped_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from rbsl_lab.teaching.results_views import results_view, shipped_runs
+
+    runs = shipped_runs()
+    assert sorted(r["algo"] for r in runs) == ["rbsl", "wgcsl"]
+    fig = results_view("final")
+    table = capsys.readouterr().out
+    for r in runs:
+        summary = json.loads((shipped_agent_dir().parent.parent / r["run_dir"] / "summary.json").read_text())
+        assert f"{summary['final']['eval/success']:.3f}" in table
+        assert f"{summary['final']['eval/cost_return']:.2f}" in table
+    ours = [t for t in fig.data if t.name in ("rbsl", "wgcsl")]
+    assert sorted(float(t.x[0]) for t in ours) == sorted(r["final"]["eval/cost_return"] for r in runs)

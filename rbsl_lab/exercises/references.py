@@ -105,3 +105,15 @@ def switch_mask(q_c: NDArray[Any], limit: float) -> NDArray[np.bool_]:
 def td3bc_term(q_pi: NDArray[Any], alpha: float) -> float:
     """Eq. 8's Q term: ``-alpha / mean|Q| * mean Q``."""
     return float(weights.td3bc_term(torch.as_tensor(q_pi, dtype=torch.float64), alpha))
+
+
+def episode_metrics(r: NDArray[Any], c: NDArray[Any]) -> NDArray[np.float64]:
+    """Table I's two numbers from evaluation episodes ``(N, T)``: ``[success rate, mean cost return]``.
+
+    Success is the last step's reward (the final state within 5 cm of the goal), as
+    :mod:`rbsl_lab.evaluate` counts it; the cost return is the undiscounted sum of costs.
+    """
+    from rbsl_lab.teaching.data_views import dataset_stats_arrays
+
+    stats = dataset_stats_arrays(np.asarray(r), np.asarray(c))
+    return np.array([stats["success"], stats["cost return (undiscounted)"]])

@@ -323,6 +323,27 @@ def _td3_random(rng: np.random.Generator) -> Inputs:
     return {"q_pi": rng.normal(0.5, 2.0, size=int(rng.integers(3, 50))), "alpha": float(rng.uniform(0.1, 5.0))}
 
 
+# ---- 08 results: Table I's numbers -----------------------------------------------------------
+
+
+def _metrics_fixed() -> list[Case]:
+    return [
+        Case(
+            "success counts the LAST step only: an episode that touched the goal and left fails",
+            {"r": _f32([[0, 1, 0], [0, 0, 1]]), "c": _f32([[0, 0, 0], [0, 0, 0]])},
+        ),
+        Case(
+            "the cost return is the undiscounted count per episode, averaged",
+            {"r": _f32([[0, 0, 1], [0, 0, 0]]), "c": _f32([[1, 1, 0], [0, 1, 1]])},
+        ),
+    ]
+
+
+def _metrics_random(rng: np.random.Generator) -> Inputs:
+    n, t = int(rng.integers(3, 30)), int(rng.integers(3, 20))
+    return {"r": (rng.random((n, t)) < 0.3).astype(np.float32), "c": (rng.random((n, t)) < 0.3).astype(np.float32)}
+
+
 EXERCISES: dict[str, Exercise] = {
     e.name: e
     for e in (
@@ -443,6 +464,17 @@ EXERCISES: dict[str, Exercise] = {
             ref.td3bc_term,
             _td3_fixed,
             _td3_random,
+        ),
+        Exercise(
+            "episode_metrics",
+            "08_results",
+            "episode_metrics(r, c) -> float array [success, cost return]",
+            "Table I's two numbers from evaluation episodes: success rate and mean cost return",
+            "success = the reward of the last step (the final state is on the goal); cost return = the "
+            "undiscounted sum of an episode's costs, averaged over episodes",
+            ref.episode_metrics,
+            _metrics_fixed,
+            _metrics_random,
         ),
     )
 }

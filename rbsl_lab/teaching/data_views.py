@@ -35,15 +35,20 @@ def task_table() -> list[dict[str, Any]]:
     return rows
 
 
-def dataset_stats(ds: EpisodeDataset, gamma: float = GAMMA) -> dict[str, Any]:
-    """Episodes, success rate (last state), share of episodes with a cost step, mean cost return."""
+def dataset_stats_arrays(r: NDArray[Any], c: NDArray[Any], gamma: float = GAMMA) -> dict[str, Any]:
+    """Episodes, success rate (last state), share of episodes with cost, mean cost return of ``(N, T)`` arrays."""
     return {
-        "episodes": int(ds.r.shape[0]),
-        "success": float(np.mean(ds.r[:, -1] > 0)),
-        "episodes with cost": float(np.mean(ds.c.sum(axis=1) > 0)),
-        "cost return (undiscounted)": float(ds.c.sum(axis=1).mean()),
-        "discounted return": float(discounted_sum(ds.r, gamma).mean()),
+        "episodes": int(r.shape[0]),
+        "success": float(np.mean(r[:, -1] > 0)),
+        "episodes with cost": float(np.mean(c.sum(axis=1) > 0)),
+        "cost return (undiscounted)": float(c.sum(axis=1).mean()),
+        "discounted return": float(discounted_sum(r, gamma).mean()),
     }
+
+
+def dataset_stats(ds: EpisodeDataset, gamma: float = GAMMA) -> dict[str, Any]:
+    """:func:`dataset_stats_arrays` of a dataset."""
+    return dataset_stats_arrays(ds.r, ds.c, gamma)
 
 
 def mixture_filter_table(
