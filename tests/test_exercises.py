@@ -82,6 +82,11 @@ WRONG: dict[str, list[Any]] = {
         lambda r, c: np.array([np.mean(r[:, -1] > 0), _disc(c, 0.98).mean()]),  # discounted cost
         lambda r, c: np.array([np.mean(r[:, -1] > 0), np.mean(c.sum(axis=1) > 0)]),  # share with cost
     ],
+    "release_limit": [
+        lambda limit, gamma, horizon: limit / horizon,  # the per-step rate, not discounted-summed
+        lambda limit, gamma, horizon: limit * (1 - gamma**horizon) / (1 - gamma),  # forgot / T
+        lambda limit, gamma, horizon: limit / horizon / (1 - gamma),  # an infinite horizon
+    ],
 }
 
 

@@ -260,3 +260,21 @@ def test_results_views_tabulate_the_shipped_runs(capsys: pytest.CaptureFixture[s
         assert f"{summary['final']['eval/cost_return']:.2f}" in table
     ours = [t for t in fig.data if t.name in ("rbsl", "wgcsl")]
     assert sorted(float(t.x[0]) for t in ours) == sorted(r["final"]["eval/cost_return"] for r in runs)
+
+
+def test_variant_views_follow_the_config() -> None:
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.teaching.variant_views import limit_conversion_view, variant_differences
+
+    rows = {r["switch"]: r for r in variant_differences("push", "1-0")}
+    release = resolve_config("rbsl", "push", "1-0", variant="release")
+    paper = resolve_config("rbsl", "push", "1-0")
+    assert rows["qc_absorbing"] == {"switch": "qc_absorbing", "paper": True, "release": False}
+    assert rows["alpha"]["release"] == release.alpha != paper.alpha
+    assert "variant" not in rows and "seed" not in rows
+    assert all(getattr(paper, k) != getattr(release, k) for k in rows)
+    fig = limit_conversion_view(1.5)
+    assert [t.text[0] for t in fig.data if t.mode == "markers+text"] == [
+        f"{constraint_limit(1.5, 0.98, 50, True):.3f}",
+        f"{constraint_limit(1.5, 0.98, 50, False):.3f}",
+    ]

@@ -117,3 +117,8 @@ def episode_metrics(r: NDArray[Any], c: NDArray[Any]) -> NDArray[np.float64]:
 
     stats = dataset_stats_arrays(np.asarray(r), np.asarray(c))
     return np.array([stats["success"], stats["cost return (undiscounted)"]])
+
+
+def release_limit(limit: float, gamma: float, horizon: int) -> float:
+    """The release's conversion of ``limit`` violations per episode to its count-scale Q_C threshold."""
+    return cost_critic.constraint_limit(limit, gamma, horizon, absorbing=False)

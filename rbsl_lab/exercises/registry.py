@@ -344,6 +344,25 @@ def _metrics_random(rng: np.random.Generator) -> Inputs:
     return {"r": (rng.random((n, t)) < 0.3).astype(np.float32), "c": (rng.random((n, t)) < 0.3).astype(np.float32)}
 
 
+# ---- 09 paper vs release: the limit on the count's scale ---------------------------------------
+
+
+def _limit_fixed() -> list[Case]:
+    return [
+        Case(
+            "the paper's numbers: l = 1.5, gamma = 0.98, T = 50 (the release's 0.954)",
+            {"limit": 1.5, "gamma": 0.98, "horizon": 50},
+        ),
+        Case("no violations allowed: 0", {"limit": 0.0, "gamma": 0.98, "horizon": 50}),
+        Case("a short horizon, T = 2", {"limit": 1.0, "gamma": 0.5, "horizon": 2}),
+    ]
+
+
+def _limit_random(rng: np.random.Generator) -> Inputs:
+    horizon = int(rng.integers(5, 100))
+    return {"limit": float(rng.uniform(0.0, horizon / 4)), "gamma": float(rng.uniform(0.8, 0.995)), "horizon": horizon}
+
+
 EXERCISES: dict[str, Exercise] = {
     e.name: e
     for e in (
@@ -475,6 +494,16 @@ EXERCISES: dict[str, Exercise] = {
             ref.episode_metrics,
             _metrics_fixed,
             _metrics_random,
+        ),
+        Exercise(
+            "release_limit",
+            "09_paper_vs_release",
+            "release_limit(limit, gamma, horizon) -> float",
+            "the episode limit l on the release's Q_C scale: sum over t < T of gamma^t * l / T",
+            "violations at a constant rate p = l / T per step, discounted: l' = p * (1 - gamma^T) / (1 - gamma)",
+            ref.release_limit,
+            _limit_fixed,
+            _limit_random,
         ),
     )
 }

@@ -99,7 +99,9 @@ def q_c_forms_figure(c: NDArray[Any], gamma: float = 0.98, limit: float = 1.5, t
     return fig
 
 
-def q_c_map_view(agent: Any, obs: NDArray[Any], goal: NDArray[Any], plane: str, limit: float, n: int = 41) -> go.Figure:
+def q_c_map_view(
+    agent: Any, obs: NDArray[Any], goal: NDArray[Any], plane: str = "xy", limit: float = 1.5, n: int = 41
+) -> go.Figure:
     """The Q_C map of ``agent`` around the obstacle with the contour of ``limit`` violations per episode.
 
     The widget's callback in notebook 04: ``limit`` is converted to the agent's Q_C scale.

@@ -36,7 +36,9 @@ def recovery_share(episodes: list[Episode], q_c_limit: float) -> float:
     return float(np.mean(np.concatenate([m for m in masks if m is not None])))
 
 
-def switching_view(episodes: list[Episode], index: int, limit: float, gamma: float, absorbing: bool) -> go.Figure:
+def switching_view(
+    episodes: list[Episode], index: int = 0, limit: float = 1.5, gamma: float = 0.98, absorbing: bool = True
+) -> go.Figure:
     """The switching timeline of stored episode ``index`` re-switched at ``limit`` violations per episode.
 
     ``limit`` is converted to Q_C's scale with :func:`~rbsl_lab.algos.cost_critic.constraint_limit`
