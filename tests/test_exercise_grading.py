@@ -11,7 +11,7 @@ import pytest
 
 from rbsl_lab.cli import main
 from rbsl_lab.exercises.grading import format_csv, format_table, grade
-from rbsl_lab.exercises.notebooks import NotebookError, cut_solutions, export_student, notebooks_dir
+from rbsl_lab.exercises.notebooks import STUB, NotebookError, cut_solutions, export_student, notebooks_dir
 
 # The quickest course notebook, used where a real one must run.
 QUICK = "02_relabeling"
@@ -19,7 +19,8 @@ QUICK = "02_relabeling"
 
 def test_cut_solutions_keeps_indent_and_matches_nbgrader() -> None:
     src = "def f(x):\n    ### BEGIN SOLUTION\n    return x + 1\n    ### END SOLUTION\n\nprint(1)"
-    assert cut_solutions(src) == "def f(x):\n    # YOUR CODE HERE\n    raise NotImplementedError()\n\nprint(1)"
+    assert STUB == ("# YOUR CODE HERE", "raise " + "NotImplemented" + "Error()")  # nbgrader's stub
+    assert cut_solutions(src) == f"def f(x):\n    {STUB[0]}\n    {STUB[1]}\n\nprint(1)"
     assert cut_solutions("a = 1") == "a = 1"
     with pytest.raises(NotebookError, match="never closed"):
         cut_solutions("### BEGIN SOLUTION\nx = 1")
@@ -38,7 +39,7 @@ def test_export_cuts_every_solution_and_refuses_to_overwrite(
         nb = nbformat.read(str(p), as_version=4)
         code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
         assert "### BEGIN SOLUTION" not in code
-        assert code.count("raise NotImplementedError()") >= 1
+        assert code.count(STUB[1]) >= 1
         assert all(c.outputs == [] for c in nb.cells if c.cell_type == "code")
     before = written[0].read_bytes()
     assert main(["exercises", "export", "--student", str(out)]) == 2

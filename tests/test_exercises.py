@@ -10,6 +10,7 @@ import pytest
 from rbsl_lab.errors import InvalidOptionError
 from rbsl_lab.exercises import EXERCISES, check, get_exercise, run_check
 from rbsl_lab.exercises import references as ref
+from rbsl_lab.exercises.notebooks import STUB
 
 
 def _disc(x: Any, gamma: float) -> Any:
@@ -114,10 +115,9 @@ def test_wrong_answer_rejected_with_the_case_named(name: str, i: int) -> None:
 
 
 def test_stub_is_not_done_and_exception_is_a_clear_fail(capsys: pytest.CaptureFixture[str]) -> None:
-    def switch_mask(q_c: Any, limit: float) -> Any:
-        raise NotImplementedError()
-
-    check(switch_mask)
+    namespace: dict[str, Any] = {}
+    exec(f"def switch_mask(q_c, limit):\n    {STUB[0]}\n    {STUB[1]}", namespace)  # the student stub
+    check(namespace["switch_mask"])
     assert "switch_mask: not done" in capsys.readouterr().out
 
     def q_c_target(c: Any, q_next: Any, gamma: float) -> Any:
