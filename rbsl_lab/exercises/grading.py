@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import os
+import subprocess
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -99,7 +100,9 @@ def execute_for_grades(path: Path, names: list[str], cell_timeout: float, fast: 
         resources={"metadata": {"path": str(path.parent.resolve())}},
     )
     try:
-        client.execute(env=env)
+        # The kernel's own log (a start-up notice about its TCP transport) would interleave with
+        # the table; the grader reports every failure itself.
+        client.execute(env=env, stderr=subprocess.DEVNULL)
     except CellTimeoutError:
         return all_fail(f"a cell ran past the {cell_timeout:g} s timeout (an endless loop?)")
     except DeadKernelError:
