@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from rbsl_lab.cli import datasets, results, tasks, training, tui, viz
+from rbsl_lab.cli import datasets, exercises, results, tasks, training, tui, viz
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
 from rbsl_lab.run_state import RunCancelled
@@ -20,7 +20,15 @@ from rbsl_lab.run_state import RunCancelled
 __all__ = ["EXIT_USAGE", "build_parser", "main"]
 
 # The order of the subcommands in ``rbsl-lab --help``.
-_GROUPS = (tasks.register, datasets.register, training.register, results.register, viz.register, tui.register)
+_GROUPS = (
+    tasks.register,
+    datasets.register,
+    training.register,
+    results.register,
+    viz.register,
+    exercises.register,
+    tui.register,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
