@@ -126,6 +126,25 @@ def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
     return cells
 
 
+def rbsl_evaluations(study: Path, which: str = "final") -> list[dict[str, float]]:
+    """The final evaluations of the RbSL runs below ``study``, one per run, in run order.
+
+    Args:
+        study: A folder of run directories.
+        which: ``final`` (the run's own final evaluation, ``summary.json``), or the name ``X`` of
+            a re-evaluation saved as ``evals_readme_X.json`` (``rbsl-lab eval --json``).
+
+    Returns:
+        The ``eval/*`` metrics of each run's final checkpoint; empty when there are none.
+    """
+    out = []
+    for run in sorted(study.glob("rbsl_*")):
+        path = run / ("summary.json" if which == "final" else f"evals_readme_{which}.json")
+        if path.exists():
+            out.append(json.loads(path.read_text())["final"])
+    return out
+
+
 def format_table(cells: list[Cell], which: str = "final") -> str:
     """Cells in Table I's layout: ours (mean +- std over seeds) beside the paper's."""
     paper = paper_table()

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate every number of the README's "Results" section (two runs at a time on 2 cores).
-#   bash scripts/readme_results.sh [ROOT] [reach|push_tiny|push|all]     (default: runs/readme all)
+#   bash scripts/readme_results.sh [ROOT] [reach|push_tiny|push|publish|all]     (default: runs/readme all)
 # reach: ReachObstacle 0.1-0.9 at the tiny preset, the five algorithms and two RbSL variants,
 #        3 seeds (~15 min).
 # push_tiny: PushObstacle 0.5-0.5 (five algorithms) and 1-0 (GCSL, WGCSL, RbSL) at the tiny
@@ -8,6 +8,8 @@
 # push:  PushObstacle 1-0 at a larger budget (3 x 256, 10,000 goal-side updates, lr 1e-3) on
 #        2,000 expert episodes, RbSL and WGCSL, 3 seeds, then RbSL's final checkpoints
 #        re-evaluated with pi_g alone and at several limits (~40 min).
+# publish: copy every run's small files (config, summary, metrics, re-evaluations) and each
+#        study's tables to results/readme/, where the README's numbers and notebook 09 read them.
 # Finished runs are skipped and killed ones resumed, so the script can be rerun after a stop.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,4 +61,23 @@ if [ "$part" = push ] || [ "$part" = all ]; then
     for l in 0.5 1 3; do evaluate "$run/evals_readme_l$l.json" "$run" --limit "$l"; done
   done
   .venv/bin/python scripts/limit_table.py "$root"/push/rbsl_*
+fi
+
+if [ "$part" = publish ] || [ "$part" = all ]; then
+  for study in reach reach_filtering reach_release push_tiny push; do
+    [ -d "$root/$study" ] || continue
+    out="results/readme/$study"
+    rm -rf "$out"
+    for run in "$root/$study"/*/; do
+      [ -f "$run/summary.json" ] || continue
+      dest="$out/$(basename "$run")"
+      mkdir -p "$dest"
+      cp "$run"/config.json "$run"/summary.json "$run"/metrics.jsonl "$dest/"
+      for f in "$run"/evals_readme_*.json; do [ -f "$f" ] && cp "$f" "$dest/"; done
+    done
+    $lab table "$root/$study" > "$out/table.txt"
+    if ls "$root/$study"/rbsl_*/evals_readme_*.json > /dev/null 2>&1; then
+      .venv/bin/python scripts/limit_table.py "$root/$study"/rbsl_* > "$out/rbsl_evaluations.md"
+    fi
+  done
 fi

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -35,3 +36,35 @@ def test_aggregate_means_and_population_std() -> None:
     assert "0.300 +-0.100" in line and "6.00 +-2.00" in line and "0.600" in line
     # the paper's own numbers for PushObstacle 0.5-0.5 RbSL sit beside ours
     assert "0.883" in line and "0.553" in line
+
+
+def _write_run(study: Path, name: str, success: float, cost: float, pi_g: tuple[float, float] | None = None) -> None:
+    import json
+
+    run = study / name
+    run.mkdir(parents=True)
+    (run / "summary.json").write_text(json.dumps({"final": {"eval/success": success, "eval/cost_return": cost}}))
+    if pi_g is not None:
+        rec = {"limit": None, "final": {"eval/success": pi_g[0], "eval/cost_return": pi_g[1]}}
+        (run / "evals_readme_pi_g.json").write_text(json.dumps(rec))
+
+
+def test_rbsl_evaluations_and_measured_effects_read_published_runs(tmp_path: Path) -> None:
+    from rbsl_lab.results import rbsl_evaluations
+    from rbsl_lab.teaching.variant_views import measured_effects
+
+    _write_run(tmp_path / "reach", "rbsl_reach_0.1-0.9_s0", 0.8, 9.0, pi_g=(0.9, 10.0))
+    _write_run(tmp_path / "reach", "rbsl_reach_0.1-0.9_s1", 0.6, 7.0, pi_g=(0.7, 12.0))
+    _write_run(tmp_path / "reach", "wgcsl_reach_0.1-0.9_s0", 0.1, 1.0)  # not RbSL: left out
+    _write_run(tmp_path / "reach_release", "rbsl_reach_0.1-0.9_s0_release", 0.5, 3.0)
+    assert [e["eval/success"] for e in rbsl_evaluations(tmp_path / "reach")] == [0.8, 0.6]
+    assert [e["eval/cost_return"] for e in rbsl_evaluations(tmp_path / "reach", "pi_g")] == [10.0, 12.0]
+    assert rbsl_evaluations(tmp_path / "push") == []
+    rows = measured_effects(tmp_path)
+    # by hand: RbSL 0.7 / 8.00 over two seeds; release 0.5 / 3.00; pi_g alone 0.8 / 11.00
+    assert rows == [
+        {"switch": "all of them (--variant release)", "cell": "ReachObstacle 0.1-0.9, tiny",
+         "default": "0.700 / 8.00", "changed": "0.500 / 3.00", "seeds": "2"},
+        {"switch": "switching off (pi_g alone; paper variant)", "cell": "ReachObstacle 0.1-0.9, tiny",
+         "default": "0.700 / 8.00", "changed": "0.800 / 11.00", "seeds": "2"},
+    ]  # fmt: skip

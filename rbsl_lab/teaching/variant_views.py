@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import fields
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -14,37 +15,52 @@ from rbsl_lab.envs.tasks import HORIZON
 if TYPE_CHECKING:
     import plotly.graph_objects as go
 
-# Measured in this project (README, "Results so far"): success / cost return, final evaluation.
-MEASURED: tuple[dict[str, str], ...] = (
-    {
-        "switch": "filtering",
-        "cell": "ReachObstacle 0.1-0.9, tiny, 3 seeds",
-        "paper": "0.893 / 6.99",
-        "release": "0.877 / 5.58",
-        "note": "D_rec: 37 episodes vs all 555",
-    },
-    {
-        "switch": "qc_absorbing",
-        "cell": "PushObstacle 1-0, larger budget, 3 seeds, l = 1.5",
-        "paper": "0.443 / 19.56",
-        "release": "0.353 / 15.21",
-        "note": "l' on the count's scale switches far more",
-    },
-    {
-        "switch": "all of them (--variant release)",
-        "cell": "ReachObstacle 0.1-0.9, tiny, 3 seeds",
-        "paper": "0.893 / 6.99",
-        "release": "0.853 / 3.79",
-        "note": "",
-    },
-    {
-        "switch": "all of them (--variant release)",
-        "cell": "PushObstacle 1-0, larger budget, 3 seeds",
-        "paper": "0.443 / 19.56",
-        "release": "0.207 / 8.04",
-        "note": "alpha 5, no relabelling: pi_g learns less",
-    },
-)
+#: The README's published runs (``bash scripts/readme_results.sh``, copied by its ``publish`` step).
+RESULTS_ROOT = Path(__file__).resolve().parents[2] / "results" / "readme"
+
+#: (switch, study folder, evaluation) -> the other side of the comparison, as in the README.
+_COMPARISONS: tuple[tuple[str, str, str, str, str, str], ...] = (
+    ("D_rec filtering (--set filtering=release)", "ReachObstacle 0.1-0.9, tiny", "reach", "final", "reach_filtering",
+     "final"),
+    ("all of them (--variant release)", "ReachObstacle 0.1-0.9, tiny", "reach", "final", "reach_release", "final"),
+    ("switching off (pi_g alone; paper variant)", "ReachObstacle 0.1-0.9, tiny", "reach", "final", "reach", "pi_g"),
+    ("switching off (pi_g alone; paper variant)", "PushObstacle 1-0, larger budget", "push", "final", "push", "pi_g"),
+)  # fmt: skip
+
+
+def measured_effects(root: Path = RESULTS_ROOT) -> list[dict[str, str]]:
+    """The README's measured effect of each deviation, read from the published run files.
+
+    Args:
+        root: The published results (``results/readme``: one folder per study, one per run).
+
+    Returns:
+        One row per comparison: ``switch``, ``cell``, ``default`` and ``changed`` as "success /
+        cost return" (mean over seeds of RbSL's final evaluations), ``seeds``; empty when the
+        results are not there (an installed package without the checkout).
+    """
+    from rbsl_lab.results import rbsl_evaluations
+
+    rows = []
+    for switch, cell, base_study, base_eval, other_study, other_eval in _COMPARISONS:
+        base = rbsl_evaluations(root / base_study, base_eval)
+        other = rbsl_evaluations(root / other_study, other_eval)
+        if not base or not other:
+            continue
+        rows.append({
+            "switch": switch,
+            "cell": cell,
+            "default": _pair(base),
+            "changed": _pair(other),
+            "seeds": str(len(base)),
+        })  # fmt: skip
+    return rows
+
+
+def _pair(evaluations: list[dict[str, float]]) -> str:
+    success = np.mean([e["eval/success"] for e in evaluations])
+    cost = np.mean([e["eval/cost_return"] for e in evaluations])
+    return f"{success:.3f} / {cost:.2f}"
 
 
 def variant_differences(task: str, mix: str) -> list[dict[str, Any]]:
