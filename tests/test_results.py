@@ -68,3 +68,12 @@ def test_rbsl_evaluations_and_measured_effects_read_published_runs(tmp_path: Pat
         {"switch": "switching off (pi_g alone; paper variant)", "cell": "ReachObstacle 0.1-0.9, tiny",
          "default": "0.700 / 8.00", "changed": "0.800 / 11.00", "seeds": "2"},
     ]  # fmt: skip
+
+
+@pytest.mark.parametrize("study", ["reach", "reach_filtering", "reach_release", "push_tiny", "push"])
+def test_published_tables_rebuild_from_the_committed_run_files(study: str) -> None:
+    """results/readme/<study>/table.txt is what rbsl-lab table prints for the committed summaries."""
+    from rbsl_lab.results import collect
+
+    root = Path(__file__).resolve().parents[1] / "results" / "readme" / study
+    assert format_table(aggregate(collect(root))) == (root / "table.txt").read_text().rstrip("\n")
