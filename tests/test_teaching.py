@@ -245,21 +245,24 @@ def test_baseline_views() -> None:
     )
 
 
-def test_results_views_tabulate_the_shipped_runs(capsys: pytest.CaptureFixture[str]) -> None:
-    import json
+def test_results_views_tabulate_the_published_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    import numpy as np
 
-    from rbsl_lab.teaching.results_views import results_view, shipped_runs
+    from rbsl_lab.teaching.results_views import PUBLISHED_STUDY, results_view, shipped_results_dirs, shipped_runs
 
+    assert shipped_results_dirs() == [PUBLISHED_STUDY]  # the README's study, committed
     runs = shipped_runs()
-    assert sorted(r["algo"] for r in runs) == ["rbsl", "wgcsl"]
+    assert sorted({r["algo"] for r in runs}) == ["amlag", "gcsl", "gofar", "rbsl", "wgcsl"]
+    assert len(runs) == 15
     fig = results_view("final")
     table = capsys.readouterr().out
-    for r in runs:
-        summary = json.loads((shipped_agent_dir().parent.parent / r["run_dir"] / "summary.json").read_text())
-        assert f"{summary['final']['eval/success']:.3f}" in table
-        assert f"{summary['final']['eval/cost_return']:.2f}" in table
-    ours = [t for t in fig.data if t.name in ("rbsl", "wgcsl")]
-    assert sorted(float(t.x[0]) for t in ours) == sorted(r["final"]["eval/cost_return"] for r in runs)
+    for algo in ("rbsl", "wgcsl", "amlag"):
+        success = np.mean([r["final"]["eval/success"] for r in runs if r["algo"] == algo])
+        cost = np.mean([r["final"]["eval/cost_return"] for r in runs if r["algo"] == algo])
+        line = next(x for x in table.splitlines() if f" {algo} " in x)
+        assert f"{success:.3f}" in line and f"{cost:.2f}" in line
+        trace = next(t for t in fig.data if t.name == algo)
+        assert float(trace.x[0]) == pytest.approx(cost)
 
 
 def test_variant_views_follow_the_config() -> None:

@@ -12,18 +12,26 @@ if TYPE_CHECKING:
     import plotly.graph_objects as go
 
 
-def shipped_results_dirs() -> list[Path]:
-    """Where the shipped finished runs are: ``notebooks/results`` and the shipped agent's folder.
+#: The README's published study that notebook 08 shows first (``bash scripts/readme_results.sh``).
+PUBLISHED_STUDY = Path(__file__).resolve().parents[2] / "results" / "readme" / "reach"
 
-    ``notebooks/results`` is rebuilt by ``bash scripts/make_notebook_results.sh``; the README's
-    larger sweeps are not shipped (their run folders hold every evaluation's episodes).
+
+def shipped_results_dirs() -> list[Path]:
+    """Where notebook 08's finished runs are.
+
+    The README's published ReachObstacle 0.1-0.9 study (``results/readme/reach``: all five
+    algorithms, 3 seeds) where the checkout has it; else the runs shipped with the notebooks
+    (``notebooks/results``, rebuilt by ``bash scripts/make_notebook_results.sh``, and the shipped
+    agent's folder).
     """
+    if PUBLISHED_STUDY.is_dir():
+        return [PUBLISHED_STUDY]
     agent = shipped_agent_dir()
     return [agent.parent.parent / "results", agent.parent]
 
 
 def shipped_runs() -> list[dict[str, Any]]:
-    """The ``summary.json`` of every shipped run (see :func:`shipped_results_dirs`)."""
+    """The ``summary.json`` of every run notebook 08 shows (see :func:`shipped_results_dirs`)."""
     rows: list[dict[str, Any]] = []
     for root in shipped_results_dirs():
         if root.is_dir():
