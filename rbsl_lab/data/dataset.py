@@ -249,27 +249,41 @@ def save(ds: EpisodeDataset, path: str | os.PathLike[str], *, force: bool = Fals
         DatasetError: if a file exists and ``force`` is false, or the dataset is inconsistent.
     """
     path = Path(path)
-    if path.suffix != ".npz":
-        raise DatasetError(f"{path}: a dataset file must end in .npz")
-    card_file = card_path(path)
-    if not force:
-        for p in (path, card_file):
-            if p.exists():
-                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+    check_writable(path, force)
     validate(ds, name=str(path))
     card = build_card(ds)
+    write_pair(ds.arrays(), card, path)
+    return card
+
+
+def check_writable(path: Path, force: bool) -> None:
+    """Refuse a dataset path that is not ``.npz``, or whose files exist unless ``force``.
+
+    Raises:
+        DatasetError: naming the path.
+    """
+    if path.suffix != ".npz":
+        raise DatasetError(f"{path}: a dataset file must end in .npz")
+    if not force:
+        for p in (path, card_path(path)):
+            if p.exists():
+                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+
+
+def write_pair(arrays: Mapping[str, NDArray[Any]], card: dict[str, Any], path: Path) -> None:
+    """Write the ``.npz`` and its card beside it, each to a temporary name renamed into place."""
+    card_file = card_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp_npz = path.with_name(f".{path.name}.tmp")
     tmp_card = card_file.with_name(f".{card_file.name}.tmp")
     try:
-        write_npz(ds.arrays(), tmp_npz)
+        write_npz(arrays, tmp_npz)
         tmp_card.write_text(json.dumps(card, indent=2, sort_keys=False) + "\n")
         os.replace(tmp_npz, path)
         os.replace(tmp_card, card_file)
     finally:
         for tmp in (tmp_npz, tmp_card):
             tmp.unlink(missing_ok=True)
-    return card
 
 
 def validate(ds: EpisodeDataset, name: str = "dataset") -> None:

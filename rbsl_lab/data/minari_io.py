@@ -49,10 +49,11 @@ from rbsl_lab.data.dataset import (
     DatasetError,
     EpisodeDataset,
     card_path,
+    check_writable,
     content_sha256,
     load,
     validate,
-    write_npz,
+    write_pair,
 )
 from rbsl_lab.envs.tasks import get_task
 from rbsl_lab.errors import RbslError
@@ -244,22 +245,7 @@ def import_minari(root: Path, dataset_id: str, out: Path, *, force: bool = False
         DatasetError: as :func:`read_minari`; ``out`` does not end in ``.npz``; ``out`` or its
             card exists and ``force`` is false.
     """
-    if out.suffix != ".npz":
-        raise DatasetError(f"{out}: a dataset file must end in .npz")
-    card_file = card_path(out)
-    if not force:
-        for p in (out, card_file):
-            if p.exists():
-                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+    check_writable(out, force)
     ds, card = read_minari(root, dataset_id)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_npz, tmp_card = out.with_name(f".{out.name}.tmp"), card_file.with_name(f".{card_file.name}.tmp")
-    try:
-        write_npz(ds.arrays(), tmp_npz)
-        tmp_card.write_text(json.dumps(card, indent=2, sort_keys=False) + "\n")
-        os.replace(tmp_npz, out)
-        os.replace(tmp_card, card_file)
-    finally:
-        for tmp in (tmp_npz, tmp_card):
-            tmp.unlink(missing_ok=True)
+    write_pair(ds.arrays(), card, out)
     return card
