@@ -25,7 +25,7 @@ from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig, release_alpha, release_relabel_prob, resolve_config
 from rbsl_lab.algos.cost_critic import constraint_limit
 from rbsl_lab.algos.goal_policy import GoalPolicy
-from rbsl_lab.algos.nets import Normalizer
+from rbsl_lab.algos.nets import MLP, Normalizer
 from rbsl_lab.algos.recovery_policy import RecoveryPolicy
 from rbsl_lab.errors import InvalidOptionError, RbslError
 from rbsl_lab.runs import RunDirError, load_checkpoint, save_checkpoint
@@ -200,8 +200,8 @@ def test_recovery_actor_step_lowers_q_c() -> None:
     # eq. 10's loss is lambda * mean(pi_r[0] - l'): pi_r must learn to push a[0] down towards -1.
     torch.manual_seed(0)
     rp = RecoveryPolicy(_cfg("rbsl"), *_norms(), generator=torch.Generator().manual_seed(0))
-    rp.q_c.net, rp.q_c_target.net = nn.Sequential(_FirstActionValue()), nn.Sequential(_FirstActionValue())
-    rp.q_r.net, rp.q_r_target.net = nn.Sequential(_FirstActionValue(0.0)), nn.Sequential(_FirstActionValue(0.0))
+    rp.q_c.net, rp.q_c_target.net = MLP(_FirstActionValue()), MLP(_FirstActionValue())
+    rp.q_r.net, rp.q_r_target.net = MLP(_FirstActionValue(0.0)), MLP(_FirstActionValue(0.0))
     b = _batch()
     with torch.no_grad():
         start = rp.actor(b.o, b.g)[:, 0].mean().item()
@@ -345,7 +345,7 @@ def test_rbsl_agent_switches_per_row() -> None:
         reader.weight.zero_()
         reader.weight[0, 0] = 1.0
         reader.bias.zero_()
-    agent.recovery.q_c.net = nn.Sequential(reader)
+    agent.recovery.q_c.net = MLP(reader)
     o, g = _obs(4)
     o[:, 0] = torch.tensor([0.0, 0.5, 1.5, 3.0])  # limit 0.954: pi_g, pi_g, pi_r, pi_r
     d = agent.act(o, g)

@@ -30,7 +30,7 @@ from rbsl_lab.algos.gofar import (
     gofar_weights,
     gradient_penalty,
 )
-from rbsl_lab.algos.nets import Normalizer
+from rbsl_lab.algos.nets import MLP, Normalizer
 from rbsl_lab.algos.recovery import sample_negative_actions
 
 OBS_DIM = 37  # push
@@ -89,14 +89,14 @@ class _Reader(nn.Module):
         return self.scale * x[:, self.index : self.index + 1] + self.shift + self.bias
 
 
-def _reader(index: int, scale: float = 1.0) -> nn.Sequential:
+def _reader(index: int, scale: float = 1.0) -> MLP:
     """An MLP replacement that outputs ``scale * x[:, index]``."""
-    return nn.Sequential(_Reader(index, scale))
+    return MLP(_Reader(index, scale))
 
 
-def _const(value: float) -> nn.Sequential:
+def _const(value: float) -> MLP:
     """An MLP replacement that outputs ``value`` everywhere."""
-    return nn.Sequential(_Reader(0, 0.0, value))
+    return MLP(_Reader(0, 0.0, value))
 
 
 # ---------------------------------------------------------------------------------------------
