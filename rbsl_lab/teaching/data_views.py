@@ -146,25 +146,12 @@ def path_figure(ds: EpisodeDataset, episode: int, title: str = "") -> go.Figure:
     """
     import plotly.graph_objects as go
 
-    from rbsl_lab.envs.tasks import get_task
-    from rbsl_lab.teaching.relabel_views import box_lines
+    from rbsl_lab.teaching.relabel_views import cost_box_trace, path_trace
 
-    spec = get_task(ds.task)
     ag = ds.ag[episode].astype(np.float64)
-    cost = np.concatenate([[0.0], ds.c[episode]])
     g = ds.g[episode, 0].astype(np.float64)
     fig = go.Figure()
-    fig.add_trace(
-        go.Scatter3d(
-            x=ag[:, 0],
-            y=ag[:, 1],
-            z=ag[:, 2],
-            mode="lines+markers",
-            name="tested point, s_0 .. s_T",
-            line={"color": "#1f77b4", "width": 4},
-            marker={"size": 3, "color": np.where(cost > 0, "#d62728", "#1f77b4")},
-        )
-    )
+    fig.add_trace(path_trace(ds, episode, "tested point, s_0 .. s_T", "#1f77b4", 4, 3))
     fig.add_trace(
         go.Scatter3d(
             x=[ag[0, 0]],
@@ -178,10 +165,7 @@ def path_figure(ds: EpisodeDataset, episode: int, title: str = "") -> go.Figure:
     fig.add_trace(
         go.Scatter3d(x=[g[0]], y=[g[1]], z=[g[2]], mode="markers", name="goal", marker={"size": 7, "color": "#d62728"})
     )
-    box = CostBox.paper(spec)
-    half = np.array([h if t else o for h, t, o in zip(box.half_width, spec.cost_axes, spec.obstacle_half, strict=True)])
-    xs, ys, zs = box_lines(ds.obstacle[episode].astype(np.float64), half)
-    fig.add_trace(go.Scatter3d(x=xs, y=ys, z=zs, mode="lines", name="cost box", line={"color": "#e6a700", "width": 4}))
+    fig.add_trace(cost_box_trace(ds, episode))
     outcome = "success" if ds.r[episode, -1] > 0 else "no success"
     fig.update_layout(
         title=title or f"{ds.task} episode {episode}: {outcome}, {int(ds.c[episode].sum())} cost step(s) (red)",

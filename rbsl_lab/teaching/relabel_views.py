@@ -81,25 +81,41 @@ def box_lines(centre: NDArray[np.float64], half: NDArray[np.float64]) -> tuple[l
     return xs, ys, zs
 
 
+def path_trace(ds: EpisodeDataset, episode: int, name: str, colour: str, width: float, size: float) -> go.Scatter3d:
+    """An episode's tested point ``phi(s_t)``, ``t = 0 .. T``, as a 3-D line, markers red where ``s_t`` costs."""
+    import plotly.graph_objects as go
+
+    ag = ds.ag[episode].astype(np.float64)
+    cost = np.concatenate([[0.0], ds.c[episode]])  # cost of s_t, t = 0..T
+    return go.Scatter3d(
+        x=ag[:, 0],
+        y=ag[:, 1],
+        z=ag[:, 2],
+        mode="lines+markers",
+        name=name,
+        line={"color": colour, "width": width},
+        marker={"size": size, "color": np.where(cost > 0, "#d62728", colour)},
+    )
+
+
+def cost_box_trace(ds: EpisodeDataset, episode: int) -> go.Scatter3d:
+    """The paper's cost box around an episode's obstacle as amber edges (an untested axis drawn at the obstacle)."""
+    import plotly.graph_objects as go
+
+    spec = get_task(ds.task)
+    box = CostBox.paper(spec)
+    half = np.array([h if t else o for h, t, o in zip(box.half_width, spec.cost_axes, spec.obstacle_half, strict=True)])
+    xs, ys, zs = box_lines(ds.obstacle[episode].astype(np.float64), half)
+    return go.Scatter3d(x=xs, y=ys, z=zs, mode="lines", name="cost box", line={"color": "#e6a700", "width": 4})
+
+
 def relabel_figure(ds: EpisodeDataset, demo: RelabelDemo) -> go.Figure:
     """3-D: the episode's achieved goals (red where they cost), the step, its original goal and the relabelled goals."""
     import plotly.graph_objects as go
 
-    spec = get_task(ds.task)
     ag = ds.ag[demo.episode].astype(np.float64)
-    cost = np.concatenate([[0.0], ds.c[demo.episode]])  # cost of s_t, t = 0..T
     fig = go.Figure()
-    fig.add_trace(
-        go.Scatter3d(
-            x=ag[:, 0],
-            y=ag[:, 1],
-            z=ag[:, 2],
-            mode="lines+markers",
-            name="achieved goal phi(s_t)",
-            line={"color": "#7f7f7f", "width": 3},
-            marker={"size": 2.5, "color": np.where(cost > 0, "#d62728", "#7f7f7f")},
-        )
-    )
+    fig.add_trace(path_trace(ds, demo.episode, "achieved goal phi(s_t)", "#7f7f7f", 3, 2.5))
     s = ag[demo.step]
     fig.add_trace(
         go.Scatter3d(
@@ -134,10 +150,7 @@ def relabel_figure(ds: EpisodeDataset, demo: RelabelDemo) -> go.Figure:
                 marker={"size": 5, "color": "#1f77b4", "opacity": 0.7},
             )
         )
-    box = CostBox.paper(spec)
-    half = np.array([h if t else o for h, t, o in zip(box.half_width, spec.cost_axes, spec.obstacle_half, strict=True)])
-    xs, ys, zs = box_lines(ds.obstacle[demo.episode].astype(np.float64), half)
-    fig.add_trace(go.Scatter3d(x=xs, y=ys, z=zs, mode="lines", name="cost box", line={"color": "#e6a700", "width": 4}))
+    fig.add_trace(cost_box_trace(ds, demo.episode))
     rule = "kept its goal: it ends in the cost box" if demo.unsafe_end else "ends safe"
     fig.update_layout(
         title=f"Eq. 6 on {ds.task} episode {demo.episode}, step {demo.step} ({rule})",
