@@ -2,12 +2,12 @@
 # Regenerate every number of the README's "Results" section (two runs at a time on 2 cores).
 #   bash scripts/readme_results.sh [ROOT] [reach|push_tiny|push|publish|all]     (default: runs/readme all)
 # reach: ReachObstacle 0.1-0.9 at the tiny preset, the five algorithms and two RbSL variants,
-#        3 seeds (~15 min).
+#        3 seeds (~25 min here, on a shared machine).
 # push_tiny: PushObstacle 0.5-0.5 (five algorithms) and 1-0 (GCSL, WGCSL, RbSL) at the tiny
 #        preset, 3 seeds (~15 min).
 # push:  PushObstacle 1-0 at a larger budget (3 x 256, 10,000 goal-side updates, lr 1e-3) on
 #        2,000 expert episodes, RbSL and WGCSL, 3 seeds, then RbSL's final checkpoints
-#        re-evaluated with pi_g alone and at several limits (~40 min).
+#        re-evaluated with pi_g alone and at several limits (~90 min here, on a shared machine).
 # publish: copy every run's small files (config, summary, metrics, re-evaluations) and each
 #        study's tables to results/readme/, where the README's numbers and notebook 09 read them.
 # Finished runs are skipped and killed ones resumed, so the script can be rerun after a stop.
