@@ -352,19 +352,17 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
         assert "metrics.jsonl" in str(screen.query_one("#logtext", Static).render())
         # evaluate with another limit: a bad limit is refused inline, then it runs
         await pilot.press("e")
-        await pilot.pause()
-        assert isinstance(app.screen, EvalScreen)
+        await wait_until(pilot, lambda: isinstance(app.screen, EvalScreen), timeout=30)
         app.screen.query_one("#episodes", Input).value = "2"
         app.screen.query_one("#limit", Input).value = "-1"
         await pilot.click("#go")
-        await pilot.pause()
+        await wait_until(pilot, lambda: bool(str(app.screen.query_one("#limit-error", Label).render())), timeout=30)
         assert str(app.screen.query_one("#limit-error", Label).render()) == (
             "the cost limit l must be in [0, 50] violations per episode, got -1.0"
         )
         app.screen.query_one("#limit", Input).value = "0.5"
         await pilot.click("#go")
-        await pilot.pause()
-        assert app.screen is screen
+        await wait_until(pilot, lambda: app.screen is screen, timeout=30)  # the dialog closes (slow under load)
         await wait_until(pilot, lambda: "final (cycle 6)" in str(screen.query_one("#results", Static).render()))
         assert "eval 2 ep, l=0.5:" in str(screen.query_one("#results", Static).render())
         assert "limit l = 0.5 per episode = Q_C 0.262 (absorbing)" in str(screen.query_one("#results", Static).render())
