@@ -55,6 +55,15 @@ def paper_table() -> dict[tuple[str, str, str], PaperCell]:
     return out
 
 
+def paper_cells() -> list[tuple[str, str]]:
+    """The 14 (task, mixture) cells of the paper's Table I, in its order (short task names)."""
+    cells = []
+    for task, mix, _ in paper_table():
+        if (task, mix) not in cells:
+            cells.append((task, mix))
+    return cells
+
+
 def collect(root: Path) -> list[dict[str, Any]]:
     """The ``summary.json`` of every finished run below ``root`` (with its ``run_dir``)."""
     rows = []

@@ -31,6 +31,16 @@ class SweepItem:
     run_dir: Path
 
 
+def _mixes_for(task: str, mixes: list[str]) -> list[str]:
+    if mixes != ["paper"]:
+        return mixes
+    from rbsl_lab.envs.tasks import get_task
+    from rbsl_lab.results import paper_cells
+
+    name = get_task(task).name
+    return [m for t, m in paper_cells() if t == name]
+
+
 def plan(
     algos: list[str],
     tasks: list[str],
@@ -41,10 +51,14 @@ def plan(
     out: Path,
     overrides: dict[str, Any] | None = None,
 ) -> list[SweepItem]:
-    """The runs of a grid (validated: an unknown name fails before anything runs)."""
+    """The runs of a grid (validated: an unknown name fails before anything runs).
+
+    ``mixes`` may be ``["paper"]``: each task's mixtures in the paper's Table I (14 cells over
+    the four tasks; :func:`rbsl_lab.results.paper_cells`).
+    """
     items = []
     for task in tasks:
-        for mix in mixes:
+        for mix in _mixes_for(task, mixes):
             for algo in algos:
                 for seed in seeds:
                     cfg = resolve_config(algo, task, mix, seed, preset, variant, **(overrides or {}))

@@ -40,9 +40,25 @@ from rbsl_lab.runs import (
 from rbsl_lab.tensorboard_log import MetricsLog
 
 
+def default_data_dir(cfg: TrainConfig) -> Path:
+    """The dataset folder a run reads when none is given.
+
+    The ``small`` preset's larger datasets in the local cache
+    (:func:`rbsl_lab.data.cache.cache_dir`); the shipped ``datasets/`` for every other preset.
+    """
+    if cfg.preset == "small":
+        from rbsl_lab.data.cache import cache_dir
+
+        return cache_dir("small")
+    return shipped_datasets_dir()
+
+
 def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> EpisodeDataset:
-    """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``."""
-    data_dir = data_dir or shipped_datasets_dir()
+    """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``.
+
+    ``data_dir`` defaults to :func:`default_data_dir`.
+    """
+    data_dir = data_dir or default_data_dir(cfg)
     share = cfg.expert_share
     need = [("expert", share > 0), ("random", share < 1)]
     loaded: dict[str, EpisodeDataset] = {}
@@ -50,7 +66,8 @@ def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> Episod
         path = data_dir / f"{cfg.task}_{kind}.npz"
         if needed:
             if not path.exists():
-                raise DatasetError(f"{path}: no such dataset (make it with 'rbsl-lab datasets make')")
+                how = "rbsl-lab datasets cache" if cfg.preset == "small" else "rbsl-lab datasets make"
+                raise DatasetError(f"{path}: no such dataset (make it with '{how}')")
             loaded[kind] = load(path)
     if share == 1.0:
         return loaded["expert"]
@@ -239,7 +256,7 @@ def _data_record(cfg: TrainConfig, data_dir: Path | None, ds: EpisodeDataset) ->
     from rbsl_lab.data.dataset import content_sha256
 
     return {
-        "data_dir": str((data_dir or shipped_datasets_dir()).resolve()),
+        "data_dir": str((data_dir or default_data_dir(cfg)).resolve()),
         "episodes": ds.n_episodes,
         "expert_episodes": int((ds.source == 0).sum()),
         "random_episodes": int((ds.source == 1).sum()),

@@ -17,7 +17,7 @@ from rbsl_lab.envs.tasks import HORIZON, get_task
 from rbsl_lab.errors import InvalidOptionError
 
 ALGOS: tuple[str, ...] = ("gcsl", "wgcsl", "gofar", "amlag", "rbsl")
-PRESETS: tuple[str, ...] = ("smoke", "tiny", "paper")
+PRESETS: tuple[str, ...] = ("smoke", "tiny", "small", "paper")
 VARIANTS: tuple[str, ...] = ("paper", "release")
 
 #: The release's AM-lag threshold on its Q_C scale (fixed, not converted from l).
@@ -39,7 +39,8 @@ class TrainConfig:
         task: Short task name.
         mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
         seed: Run seed (network init, sampling).
-        preset: ``smoke``, ``tiny`` or ``paper`` (sizes below).
+        preset: ``smoke``, ``tiny``, ``small`` or ``paper`` (sizes below; ``small`` trains on the
+            larger cached datasets of :mod:`rbsl_lab.data.cache`).
         variant: ``paper`` or ``release`` (RbSL's documented differences, fields below; the
             baselines follow their authors' code under either).
         hidden: Hidden width of every network.
@@ -252,6 +253,10 @@ _PRESETS: dict[str, dict[str, Any]] = {
     "tiny": dict(
         hidden=128, layers=3, batch_size=256, recovery_batch_size=128, cycles=150, goal_updates=20, recovery_updates=30,
         eval_every=50, eval_episodes=20, final_episodes=100, log_every=10,
+    ),
+    "small": dict(
+        hidden=256, layers=3, batch_size=256, recovery_batch_size=128, cycles=400, goal_updates=20, recovery_updates=30,
+        lr_goal=1e-3, eval_every=50, eval_episodes=50, final_episodes=100, log_every=10, disc_hidden=256,
     ),
     "paper": dict(
         hidden=256, layers=3, batch_size=512, recovery_batch_size=512, cycles=500 * 20, goal_updates=20,

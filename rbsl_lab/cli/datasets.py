@@ -1,4 +1,4 @@
-"""``rbsl-lab datasets make|mix|list|info|export|import``: offline datasets and their cards."""
+"""``rbsl-lab datasets make|cache|mix|list|info|export|import``: offline datasets and their cards."""
 
 from __future__ import annotations
 
@@ -105,6 +105,32 @@ def _cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_cache(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.cli.common import task_list
+    from rbsl_lab.data.cache import CachedDataset, cache_dir, ensure_cached
+
+    folder = Path(args.dir) if args.dir else cache_dir("small")
+    bar: list[tqdm[None]] = []
+
+    def start(item: CachedDataset) -> None:
+        if bar:
+            bar.pop().close()
+        bar.append(tqdm(total=item.collect.episodes, desc=item.name, unit="ep", disable=None))
+
+    def progress(n: int) -> None:
+        bar[-1].update(n)
+
+    try:
+        paths = ensure_cached(task_list(args.tasks), folder, args.workers, on_start=start, on_progress=progress)
+    finally:
+        if bar:
+            bar.pop().close()
+    print(f"{len(paths)} datasets of the small budget in {folder}, each matching its committed checksum")
+    return 0
+
+
 def register(sub: Subparsers) -> None:
     """Add ``datasets`` and its subcommands."""
     datasets = sub.add_parser("datasets", help="make, mix, list and inspect offline datasets")
@@ -121,6 +147,13 @@ def register(sub: Subparsers) -> None:
     make.add_argument("--out", required=True, help="output .npz (its card .json is written beside it)")
     make.add_argument("--force", action="store_true", help="overwrite an existing dataset")
     make.set_defaults(func=_cmd_make)
+    cache = dsub.add_parser(
+        "cache", help="build the small preset's larger datasets into the local cache (checked against committed sums)"
+    )
+    cache.add_argument("--tasks", default="all", help="comma-separated tasks or 'all' (default)")
+    cache.add_argument("--workers", type=positive_int, default=2, help="processes (output does not depend on it)")
+    cache.add_argument("--dir", default=None, help="cache folder (default: $RBSL_LAB_CACHE/datasets/small)")
+    cache.set_defaults(func=_cmd_cache)
     mixp = dsub.add_parser("mix", help="an expert-random mixture of two datasets (e.g. 0.5-0.5)")
     mixp.add_argument("--expert", required=True, help="expert dataset .npz")
     mixp.add_argument("--random", required=True, help="random dataset .npz")

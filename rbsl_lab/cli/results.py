@@ -3,24 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from rbsl_lab.cli.common import positive_int, split_list
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
-    from rbsl_lab.results import aggregate, collect, format_table
     from rbsl_lab.runs import RunDirError
+    from rbsl_lab.table_formats import finished_runs, render_table
 
     root = Path(args.root)
     if not root.is_dir():
         raise RunDirError(f"{root}: no such directory")
-    rows = collect(root)
+    rows, problems = finished_runs(root)
+    if problems:
+        raise RunDirError(problems[0])
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
-    print(format_table(aggregate(rows, args.which), args.which))
+    sys.stdout.write(render_table(root, args.format, args.which))
     return 0
 
 
@@ -32,13 +37,75 @@ def _cmd_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tradeoff(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.algos.config import check_cost_limit
+    from rbsl_lab.errors import InvalidOptionError
+    from rbsl_lab.runs import RunDirError, read_config
+    from rbsl_lab.tradeoff import evaluate_limits, to_csv, to_markdown, tradeoff_points
+
+    study = Path(args.study)
+    if not study.is_dir():
+        raise RunDirError(f"{study}: no such directory")
+    try:
+        limits = tuple(float(x) for x in split_list(args.limits))
+    except ValueError:
+        raise InvalidOptionError(f"--limits expects comma-separated numbers, got {args.limits!r}") from None
+    for limit in limits:
+        check_cost_limit(limit)
+    runs = [p.parent for p in sorted(study.rglob("summary.json"))]
+    rbsl = [r for r in runs if (c := read_config(r)).algo == "rbsl" and c.variant == "paper"]
+    if not runs:
+        raise RunDirError(f"{study}: holds no finished run (no summary.json below it)")
+    with tqdm(total=len(rbsl) * (len(limits) + 1) * args.episodes, desc="tradeoff", unit="ep", disable=None) as bar:
+        for run in rbsl:
+            evaluate_limits(run, limits, args.episodes, force=args.force, on_episodes=bar.update)
+    points = tradeoff_points(study)
+    text = to_markdown(points)
+    print(text)
+    if args.out:
+        from rbsl_lab.runs import atomic_write_bytes
+
+        out = Path(args.out)
+        atomic_write_bytes(out / "tradeoff.md", text.encode())
+        atomic_write_bytes(out / "tradeoff.csv", to_csv(points).encode())
+        written = [out / "tradeoff.md", out / "tradeoff.csv"]
+        if not args.no_plot:
+            from rbsl_lab.viz.figures.curves import tradeoff_curves
+            from rbsl_lab.viz.figures.output import write_figure
+
+            written += write_figure(tradeoff_curves(points), out / "tradeoff_limits.html", png=not args.no_png)
+        print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def register(sub: Subparsers) -> None:
-    """Add ``table`` and ``curve``."""
+    """Add ``table``, ``curve`` and ``tradeoff``."""
     tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
     tb.add_argument("root", help="folder holding run directories")
     tb.add_argument("--which", choices=["final", "best"], default="final", help="final (default) or best evaluation")
+    tb.add_argument(
+        "--format",
+        choices=["text", "markdown", "csv", "latex"],
+        default="text",
+        help="text (default: every column), markdown, csv (plain numbers) or latex (the paper's wide layout)",
+    )
     tb.set_defaults(func=_cmd_table)
 
     cv = sub.add_parser("curve", help="a run's learning curve: every periodic evaluation, then the final one")
     cv.add_argument("run_dirs", nargs="+", metavar="DIR", help="run directories")
     cv.set_defaults(func=_cmd_curve)
+
+    to = sub.add_parser(
+        "tradeoff",
+        help="RbSL's final checkpoints re-evaluated at several limits, against the other algorithms' finals",
+    )
+    to.add_argument("study", help="folder holding finished run directories")
+    to.add_argument("--limits", default="0.5,1,1.5,3", help="limits l in violations per episode (default 0.5,1,1.5,3)")
+    to.add_argument("--episodes", type=positive_int, default=100, help="evaluation episodes per setting (default 100)")
+    to.add_argument("--force", action="store_true", help="evaluate again where results exist")
+    to.add_argument("--out", default=None, metavar="DIR", help="also write tradeoff.md, .csv and the plotly figure")
+    to.add_argument("--no-plot", action="store_true", help="no figure (tables only)")
+    to.add_argument("--no-png", action="store_true", help="HTML figure only")
+    to.set_defaults(func=_cmd_tradeoff)

@@ -199,7 +199,9 @@ def register(sub: Subparsers) -> None:
     sw = sub.add_parser("sweep", help="a grid of runs on a process pool or Ray (finished runs skipped, others resumed)")
     sw.add_argument("--algos", default="gcsl,wgcsl,gofar,amlag,rbsl", help="comma-separated algorithms")
     sw.add_argument("--tasks", default="push", help="comma-separated tasks")
-    sw.add_argument("--mixes", default="0.5-0.5", help="comma-separated mixtures")
+    sw.add_argument(
+        "--mixes", default="0.5-0.5", help="comma-separated mixtures, or 'paper': each task's Table I mixtures"
+    )
     sw.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
     sw.add_argument("--preset", default="tiny", help="smoke, tiny or paper")
     sw.add_argument("--variant", default="paper", help="paper or release")

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     import plotly.graph_objects as go
 
     from rbsl_lab.results import Cell
+    from rbsl_lab.tradeoff import Point
 
 #: The metrics of a learning curve's two panels (paper Figure 3).
 CURVE_METRICS: tuple[tuple[str, str], ...] = (
@@ -193,5 +194,73 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
         template="plotly_white",
         width=max(600, 420 * len(tasks)),
         height=450,
+    )
+    return fig
+
+
+def tradeoff_curves(points: list[Point]) -> go.Figure:
+    """RbSL's success/cost curve over switching limits against the other algorithms, a panel per cell.
+
+    Args:
+        points: :func:`rbsl_lab.tradeoff.tradeoff_points` (means and population stds over seeds).
+
+    Returns:
+        One panel per (task, mixture): RbSL's limits joined by a line (each labelled ``l``),
+        pi_g alone as a diamond, every other algorithm as a point with its seed spread.
+    """
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    from rbsl_lab.results import TASK_TITLES
+
+    cells = list(dict.fromkeys((p.task, p.mix) for p in points))
+    fig = make_subplots(
+        rows=1, cols=max(len(cells), 1), subplot_titles=[f"{TASK_TITLES.get(t, t)} {m}" for t, m in cells]
+    )
+    shown: set[str] = set()
+    for col, (task, mix) in enumerate(cells, start=1):
+        mine = [p for p in points if (p.task, p.mix) == (task, mix)]
+        curve = sorted((p for p in mine if p.algo == "rbsl" and p.limit is not None), key=lambda p: p.limit or 0.0)
+        groups: list[tuple[str, list[Point], str, dict[str, Any]]] = []
+        if curve:
+            groups.append(("RbSL over limits l", curve, "lines+markers+text", {"size": 10}))
+        for p in mine:
+            if p.limit is not None:
+                continue  # on the curve
+            pi_g = p.algo == "rbsl" and p.label.endswith("pi_g alone")
+            groups.append((p.label, [p], "markers", {"size": 12, "symbol": "diamond"} if pi_g else {"size": 11}))
+        for name, pts, mode, marker in groups:
+            colour = ALGO_COLOURS.get(pts[0].algo, "#444444")
+            fig.add_trace(
+                go.Scatter(
+                    x=[p.cost for p in pts],
+                    y=[p.success for p in pts],
+                    error_x={"type": "data", "array": [p.cost_std for p in pts]},
+                    error_y={"type": "data", "array": [p.success_std for p in pts]},
+                    mode=mode,
+                    text=[f"l={p.limit:g}" if p.limit is not None else "" for p in pts],
+                    textposition="top right",
+                    marker={"color": colour, **marker},
+                    line={"color": colour},
+                    name=name,
+                    legendgroup=name,
+                    showlegend=name not in shown,
+                    hovertemplate=[
+                        f"{p.label}, {p.seeds} seed(s)<br>success {p.success:.3f} ± {p.success_std:.3f}"
+                        f"<br>cost return {p.cost:.2f} ± {p.cost_std:.2f}<extra></extra>"
+                        for p in pts
+                    ],
+                ),
+                row=1,
+                col=col,
+            )
+            shown.add(name)
+    fig.update_xaxes(title_text="cost return (violating steps per episode)")
+    fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
+    fig.update_layout(
+        title="RbSL's switching limit against the other algorithms (final checkpoints; mean ± std over seeds)",
+        template="plotly_white",
+        width=max(620, 460 * len(cells)),
+        height=480,
     )
     return fig

@@ -1,0 +1,244 @@
+"""Success against cost return: RbSL's switching limit swept on its final checkpoints, the baselines as points.
+
+One number per algorithm hides RbSL's trade-off: its limit l (violations per episode, paper
+eq. 5) decides how early the recovery policy takes over, so a lower l buys a lower cost
+return with some success. :func:`evaluate_limits` re-evaluates each RbSL run's final
+(``latest``) checkpoint at several limits and with pi_g alone (no retraining; the same
+evaluation episodes for every setting, so the comparison is paired) and stores each result as
+``<run>/tradeoff/<setting>.json``. :func:`tradeoff_points` averages them over seeds per
+(task, mixture), next to every other algorithm's final evaluation, and :func:`verdict` says
+whether RbSL's curve lies below another algorithm's point: lower cost return at that point's
+success.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rbsl_lab.results import PAPER_NAMES, TASK_TITLES
+from rbsl_lab.runs import atomic_write_json
+
+#: The limits of the trade-off curves (violations per episode).
+DEFAULT_LIMITS: tuple[float, ...] = (0.5, 1.0, 1.5, 3.0)
+
+
+def setting_name(limit: float | None) -> str:
+    """File stem of a setting: ``limit1.5``, or ``pi_g`` for pi_g alone (``limit=None``)."""
+    return "pi_g" if limit is None else f"limit{limit:g}"
+
+
+def evaluate_limits(
+    run_dir: Path,
+    limits: tuple[float, ...] = DEFAULT_LIMITS,
+    episodes: int = 100,
+    force: bool = False,
+    on_episodes: Callable[[int], None] | None = None,
+) -> list[Path]:
+    """Re-evaluate an RbSL run's final checkpoint at each limit and with pi_g alone.
+
+    Args:
+        run_dir: A finished RbSL run directory.
+        limits: Limits l to switch at (each checked: ``0 <= l <= T``).
+        episodes: Evaluation episodes per setting (episodes ``0 .. episodes-1``, as every
+            evaluation).
+        force: Evaluate again where a result with the same episode count exists.
+        on_episodes: Called with the episodes just finished (progress).
+
+    Returns:
+        The result files, one per limit, then pi_g's.
+    """
+    from rbsl_lab.evaluate import evaluate
+    from rbsl_lab.train import load_agent
+
+    out = []
+    for limit in (*limits, None):
+        path = run_dir / "tradeoff" / f"{setting_name(limit)}.json"
+        if not force and path.exists() and json.loads(path.read_text()).get("episodes") == episodes:
+            if on_episodes is not None:
+                on_episodes(episodes)
+            out.append(path)
+            continue
+        cfg, agent, cycle = load_agent(run_dir, "latest", limit)
+        ev = evaluate(agent, cfg.task, episodes, cfg.gamma, use_recovery=limit is not None, on_episodes=on_episodes)
+        record: dict[str, Any] = {
+            "setting": "pi_g alone" if limit is None else f"l = {limit:g}",
+            "limit": cfg.limit_record() if limit is not None else None,
+            "checkpoint": "latest",
+            "cycle": cycle,
+            "episodes": episodes,
+            "metrics": {k: float(v) for k, v in ev.metrics.items()},
+        }
+        atomic_write_json(path, record)
+        out.append(path)
+    return out
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a trade-off plot: mean and population std over seeds.
+
+    Attributes:
+        task: Short task name.
+        mix: Mixture.
+        label: ``RbSL l=1.5``, ``RbSL pi_g``, or an algorithm's paper name.
+        algo: Our algorithm name.
+        limit: RbSL's switching limit (``None`` for pi_g alone and the other algorithms).
+        seeds: Runs averaged.
+        success: Mean success rate.
+        success_std: Its std over seeds.
+        cost: Mean cost return.
+        cost_std: Its std over seeds.
+        recovery_frac: Mean share of steps pi_r acted.
+    """
+
+    task: str
+    mix: str
+    label: str
+    algo: str
+    limit: float | None
+    seeds: int
+    success: float
+    success_std: float
+    cost: float
+    cost_std: float
+    recovery_frac: float
+
+
+def _point(task: str, mix: str, label: str, algo: str, limit: float | None, metrics: list[dict[str, float]]) -> Point:
+    s = np.array([m["eval/success"] for m in metrics])
+    c = np.array([m["eval/cost_return"] for m in metrics])
+    f = np.array([m.get("eval/recovery_frac", 0.0) for m in metrics])
+    return Point(task, mix, label, algo, limit, len(metrics), float(s.mean()), float(s.std()), float(c.mean()),
+                 float(c.std()), float(f.mean()))  # fmt: skip
+
+
+def tradeoff_points(study: Path) -> list[Point]:
+    """Every point of the trade-off plots of the runs below ``study``, per (task, mixture).
+
+    RbSL (paper variant) contributes one point per evaluated limit and pi_g alone (from
+    ``tradeoff/*.json``); every other algorithm and variant its final evaluation
+    (``summary.json``). Runs without a ``summary.json`` are left out.
+    """
+    groups: dict[tuple[str, str, str, str, float | None], list[dict[str, float]]] = {}
+    for summary_path in sorted(study.rglob("summary.json")):
+        run = summary_path.parent
+        summary = json.loads(summary_path.read_text())
+        task, mix, algo, variant = summary["task"], summary["mix"], summary["algo"], summary.get("variant", "paper")
+        name = PAPER_NAMES.get(algo, algo) + ("" if variant == "paper" else f" {variant}")
+        if algo == "rbsl" and variant == "paper" and (run / "tradeoff").is_dir():
+            for path in sorted((run / "tradeoff").glob("*.json")):
+                rec = json.loads(path.read_text())
+                limit = rec["limit"]["per_episode"] if rec["limit"] else None
+                label = f"{name} l={limit:g}" if limit is not None else f"{name} pi_g alone"
+                groups.setdefault((task, mix, label, algo, limit), []).append(rec["metrics"])
+        else:
+            groups.setdefault((task, mix, name, algo, None), []).append(summary["final"])
+    points = [_point(t, m, label, a, lim, ms) for (t, m, label, a, lim), ms in groups.items()]
+    order = list(PAPER_NAMES)
+    return sorted(
+        points,
+        key=lambda p: (p.task, p.mix, order.index(p.algo) if p.algo in order else 99, p.limit is None, p.limit or 0),
+    )
+
+
+def rbsl_curve(points: list[Point], task: str, mix: str) -> list[Point]:
+    """RbSL's switching points of one cell, by limit (pi_g alone not included)."""
+    return sorted(
+        (p for p in points if p.task == task and p.mix == mix and p.algo == "rbsl" and p.limit is not None),
+        key=lambda p: p.limit or 0.0,
+    )
+
+
+def cost_at_success(curve: list[Point], success: float) -> float | None:
+    """RbSL's cost return at ``success``, linearly interpolated along its curve.
+
+    The curve's points are ordered by success (ties: lowest cost); ``None`` when ``success``
+    lies outside the curve's success range (no RbSL limit reaches it, or every limit exceeds it).
+    """
+    pts = sorted(((p.success, p.cost) for p in curve), key=lambda sc: (sc[0], sc[1]))
+    if not pts or success > pts[-1][0] + 1e-12 or success < pts[0][0] - 1e-12:
+        return None
+    xs = np.array([s for s, _ in pts])
+    ys = np.array([c for _, c in pts])
+    # np.interp needs increasing xs: of equal successes keep the cheapest
+    keep = np.concatenate([[True], np.diff(xs) > 1e-12])
+    if keep.sum() == 1:
+        return float(ys[keep][0])
+    return float(np.interp(success, xs[keep], ys[keep]))
+
+
+def verdict(points: list[Point], task: str, mix: str) -> list[str]:
+    """One line per other point of the cell: does RbSL's curve lie below it?
+
+    Below means: at that point's success rate, RbSL's interpolated cost return is lower.
+    A point more successful than every RbSL limit, or less successful than all of them, is
+    compared with the nearest end of the curve and said so.
+    """
+    curve = rbsl_curve(points, task, mix)
+    if not curve:
+        return [f"{TASK_TITLES.get(task, task)} {mix}: no RbSL trade-off evaluations"]
+    lines = []
+    top = max(curve, key=lambda p: (p.success, -p.cost))
+    low = min(curve, key=lambda p: (p.success, p.cost))
+    for p in points:
+        if p.task != task or p.mix != mix or p in curve:
+            continue
+        c = cost_at_success(curve, p.success)
+        if c is not None:
+            rel = "below" if c < p.cost else "above"
+            lines.append(
+                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): RbSL's curve lies {rel} it "
+                f"(cost {c:.2f} at success {p.success:.3f})"
+            )
+        elif p.success > top.success:
+            rel = "cheaper" if top.cost < p.cost else "costlier"
+            lines.append(
+                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): more successful than every RbSL limit; "
+                f"RbSL's most successful ({top.label}: {top.success:.3f}) is {rel} ({top.cost:.2f})"
+            )
+        else:
+            rel = "dominates it" if low.cost < p.cost else "is costlier"
+            lines.append(
+                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): less successful than every RbSL limit; "
+                f"RbSL's least successful ({low.label}: {low.success:.3f}, {low.cost:.2f}) {rel}"
+            )
+    return lines
+
+
+def to_markdown(points: list[Point]) -> str:
+    """The points as one Markdown table per (task, mixture), each followed by its verdict lines."""
+    out = []
+    for task, mix in dict.fromkeys((p.task, p.mix) for p in points):
+        out.append(f"### {TASK_TITLES.get(task, task)} {mix}")
+        out.append("")
+        out.append("| setting | seeds | success | cost return | pi_r share |")
+        out.append("|---|---|---|---|---|")
+        for p in points:
+            if (p.task, p.mix) == (task, mix):
+                share = f"{p.recovery_frac:.3f}" if p.algo == "rbsl" else "-"
+                out.append(
+                    f"| {p.label} | {p.seeds} | {p.success:.3f} ± {p.success_std:.3f} | "
+                    f"{p.cost:.2f} ± {p.cost_std:.2f} | {share} |"
+                )
+        out.append("")
+        out += [f"- {line}" for line in verdict(points, task, mix)]
+        out.append("")
+    return "\n".join(out)
+
+
+def to_csv(points: list[Point]) -> str:
+    """The points as CSV (plain numbers)."""
+    lines = ["task,mix,label,algo,limit,seeds,success,success_std,cost,cost_std,recovery_frac"]
+    for p in points:
+        lim = "" if p.limit is None else f"{p.limit:g}"
+        lines.append(
+            f"{p.task},{p.mix},{p.label},{p.algo},{lim},{p.seeds},{p.success:.6g},{p.success_std:.6g},"
+            f"{p.cost:.6g},{p.cost_std:.6g},{p.recovery_frac:.6g}"
+        )
+    return "\n".join(lines) + "\n"

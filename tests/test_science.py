@@ -1,0 +1,240 @@
+"""The study tools: table formats, the paper's grid, RbSL's trade-off over limits, the small budget's data cache."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rbsl_lab.cli import main
+from rbsl_lab.results import aggregate, collect, format_table, paper_cells, paper_table
+
+PUBLISHED = Path(__file__).resolve().parents[1] / "results" / "readme" / "reach"
+
+
+def run_cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse
+        code = int(exc.code or 0)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# ---- rbsl-lab table --format ----------------------------------------------------------------
+
+
+def test_table_formats_carry_the_same_numbers(capsys: pytest.CaptureFixture[str]) -> None:
+    cells = aggregate(collect(PUBLISHED))
+    code, text, _ = run_cli(["table", str(PUBLISHED)], capsys)
+    assert code == 0 and text == format_table(cells) + "\n"
+    code, md, _ = run_cli(["table", str(PUBLISHED), "--format", "markdown"], capsys)
+    rows = [line for line in md.splitlines() if line.startswith("| ReachObstacle")]
+    assert code == 0 and len(rows) == len(cells) == 5
+    gcsl = next(r for r in rows if "| GCSL |" in r)
+    c = next(c for c in cells if c.algo == "gcsl")
+    assert f"{c.success_mean:.3f} ± {c.success_std:.3f}" in gcsl and f"{c.cost_mean:.2f} ± {c.cost_std:.2f}" in gcsl
+    code, text_csv, _ = run_cli(["table", str(PUBLISHED), "--format", "csv"], capsys)
+    parsed = list(csv.DictReader(io.StringIO(text_csv)))
+    assert code == 0 and [r["algo"] for r in parsed] == [c.algo for c in cells]
+    for r, c in zip(parsed, cells, strict=True):
+        assert float(r["success_mean"]) == pytest.approx(c.success_mean, rel=1e-5)
+        assert float(r["cost_mean"]) == pytest.approx(c.cost_mean, rel=1e-5)
+        assert float(r["paper_success"]) == paper_table()[(c.task, c.mix, c.algo)].success
+    # the bold marks: WGCSL has the best success, AM-lag the lowest cost
+    assert [r["algo"] for r in parsed if r["best_success"] == "1"] == [max(cells, key=lambda c: c.success_mean).algo]
+    assert [r["algo"] for r in parsed if r["lowest_cost"] == "1"] == [min(cells, key=lambda c: c.cost_mean).algo]
+
+
+def test_table_latex_is_the_papers_wide_layout(capsys: pytest.CaptureFixture[str]) -> None:
+    code, tex, _ = run_cli(["table", str(PUBLISHED), "--format", "latex"], capsys)
+    assert code == 0
+    lines = tex.splitlines()
+    assert lines[1] == "\\begin{tabular}{ll" + "rr" * 5 + "}" and lines[-1] == "\\end{tabular}"
+    body = [line for line in lines if line.startswith("ReachObstacle")]
+    assert len(body) == 1
+    cols = body[0].removesuffix(" \\\\").split(" & ")
+    assert len(cols) == 2 + 2 * 5  # task, mix, then success and cost per algorithm
+    assert lines[3].count("\\multicolumn{2}{c}") == 5 and "AM-lag" in lines[3] and "RbSL" in lines[3]
+    rbsl = next(c for c in aggregate(collect(PUBLISHED)) if c.algo == "rbsl")
+    assert cols[-2] == f"{rbsl.success_mean:.3f} $\\pm$ {rbsl.success_std:.3f} (1.000)"
+    assert sum(col.count("\\textbf{") for col in cols) == 2  # one best success, one lowest cost
+
+
+def test_table_refuses_an_unreadable_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text("{not json")
+    code, out, err = run_cli(["table", str(tmp_path), "--format", "csv"], capsys)
+    assert code == 2 and out == ""
+    assert err.strip() == f"rbsl-lab: error: {run / 'summary.json'}: unreadable (JSONDecodeError)"
+
+
+# ---- sweep --mixes paper --------------------------------------------------------------------
+
+
+def test_paper_mixes_expand_to_the_14_cells_of_table_1(tmp_path: Path) -> None:
+    from rbsl_lab.sweep import plan
+
+    reference = Path(__file__).resolve().parents[1] / "rbsl_lab" / "reference" / "paper_table1.csv"
+    rows = list(csv.DictReader(reference.open()))
+    assert len(paper_cells()) == len(rows) == 14
+    items = plan(["gcsl"], ["reach", "push", "pickandplace", "slide"], ["paper"], [0], "smoke", "paper", tmp_path)
+    got = sorted((it.cfg.task, it.cfg.mix) for it in items)
+    assert got == sorted(paper_cells())
+    assert {m for t, m in got if t == "reach"} == {"0.1-0.9", "0-1"}
+    assert {m for t, m in got if t == "push"} == {"1-0", "0.5-0.5", "0.2-0.8", "0.1-0.9"}
+    # an explicit list is used as given
+    assert [it.cfg.mix for it in plan(["gcsl"], ["reach"], ["1-0"], [0], "smoke", "paper", tmp_path)] == ["1-0"]
+
+
+# ---- trade-off over limits ------------------------------------------------------------------
+
+
+def _pt(algo: str, label: str, limit: float | None, success: float, cost: float) -> object:
+    from rbsl_lab.tradeoff import Point
+
+    return Point("push", "0.5-0.5", label, algo, limit, 3, success, 0.0, cost, 0.0, 0.1 if algo == "rbsl" else 0.0)
+
+
+def test_cost_at_success_interpolates_and_the_verdict_reads_it() -> None:
+    from rbsl_lab.tradeoff import Point, cost_at_success, rbsl_curve, verdict
+
+    points: list[Point] = [
+        _pt("rbsl", "RbSL l=0.5", 0.5, 0.40, 4.0),  # type: ignore[list-item]
+        _pt("rbsl", "RbSL l=1.5", 1.5, 0.60, 8.0),  # type: ignore[list-item]
+        _pt("rbsl", "RbSL l=3", 3.0, 0.70, 12.0),  # type: ignore[list-item]
+        _pt("rbsl", "RbSL pi_g alone", None, 0.72, 14.0),  # type: ignore[list-item]
+        _pt("wgcsl", "WGCSL", None, 0.50, 9.0),  # type: ignore[list-item]
+        _pt("amlag", "AM-lag", None, 0.65, 5.0),  # type: ignore[list-item]
+        _pt("gofar", "GoFAR", None, 0.90, 20.0),  # type: ignore[list-item]
+        _pt("gcsl", "GCSL", None, 0.10, 3.0),  # type: ignore[list-item]
+    ]
+    curve = rbsl_curve(points, "push", "0.5-0.5")
+    assert [p.limit for p in curve] == [0.5, 1.5, 3.0]
+    assert cost_at_success(curve, 0.50) == pytest.approx(6.0)  # halfway from (0.4, 4) to (0.6, 8)
+    assert cost_at_success(curve, 0.65) == pytest.approx(10.0)
+    assert cost_at_success(curve, 0.95) is None and cost_at_success(curve, 0.2) is None
+    lines = {line.split(" (")[0]: line for line in verdict(points, "push", "0.5-0.5")}
+    assert set(lines) == {"RbSL pi_g alone", "WGCSL", "AM-lag", "GoFAR", "GCSL"}
+    assert "curve lies below it (cost 6.00 at success 0.500)" in lines["WGCSL"]
+    assert "curve lies above it (cost 10.00 at success 0.650)" in lines["AM-lag"]
+    most = "more successful than every RbSL limit; RbSL's most successful (RbSL l=3: 0.700) is cheaper"
+    assert most in lines["GoFAR"]
+    assert "less successful than every RbSL limit" in lines["GCSL"] and lines["GCSL"].endswith("is costlier")
+    assert "more successful than every RbSL limit" in lines["RbSL pi_g alone"]
+
+
+def test_tradeoff_reevaluates_final_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.evaluate import evaluate
+    from rbsl_lab.train import load_agent, train
+
+    study = tmp_path / "study"
+    for algo in ("rbsl", "wgcsl"):
+        train(resolve_config(algo, "reach", "0.1-0.9", 0, "smoke"), study / f"{algo}_reach_0.1-0.9_s0")
+    run = study / "rbsl_reach_0.1-0.9_s0"
+    code, out, err = run_cli(
+        ["tradeoff", str(study), "--limits", "0.5,3", "--episodes", "3", "--out", str(tmp_path / "fig"), "--no-png"],
+        capsys,
+    )
+    assert code == 0, err
+    assert sorted(p.name for p in (run / "tradeoff").iterdir()) == ["limit0.5.json", "limit3.json", "pi_g.json"]
+    rec = json.loads((run / "tradeoff" / "limit0.5.json").read_text())
+    assert rec["limit"]["per_episode"] == 0.5 and rec["episodes"] == 3 and rec["checkpoint"] == "latest"
+    cfg, agent, _ = load_agent(run, "latest", 0.5)
+    again = evaluate(agent, "reach", 3, cfg.gamma)
+    assert rec["metrics"]["eval/cost_return"] == pytest.approx(float(again.metrics["eval/cost_return"]))
+    pi_g = json.loads((run / "tradeoff" / "pi_g.json").read_text())
+    assert pi_g["limit"] is None and pi_g["metrics"]["eval/recovery_frac"] == 0.0
+    assert "| RbSL l=0.5 | 1 |" in out and "| RbSL pi_g alone | 1 |" in out and "| WGCSL | 1 |" in out
+    assert "- WGCSL (" in out
+    assert (tmp_path / "fig" / "tradeoff_limits.html").stat().st_size > 10_000
+    table = list(csv.DictReader((tmp_path / "fig" / "tradeoff.csv").open()))
+    assert [r["label"] for r in table] == ["WGCSL", "RbSL l=0.5", "RbSL l=3", "RbSL pi_g alone"]
+    # a second call re-uses the stored results (same episodes): the files are not rewritten
+    before = {p.name: p.stat().st_mtime_ns for p in (run / "tradeoff").iterdir()}
+    assert run_cli(["tradeoff", str(study), "--limits", "0.5,3", "--episodes", "3", "--no-plot"], capsys)[0] == 0
+    assert before == {p.name: p.stat().st_mtime_ns for p in (run / "tradeoff").iterdir()}
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--limits", "0.5,x"], "--limits expects comma-separated numbers, got '0.5,x'"),
+        (["--limits", "-1"], "the cost limit l must be in [0, 50] violations per episode, got -1.0"),
+        (["--limits", "nan"], "the cost limit l must be in [0, 50] violations per episode, got nan"),
+    ],
+)
+def test_tradeoff_bad_limits(tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str) -> None:
+    code, _, err = run_cli(["tradeoff", str(tmp_path), *args], capsys)
+    assert code == 2 and err.strip() == f"rbsl-lab: error: {message}"
+
+
+# ---- the small budget's dataset cache -------------------------------------------------------
+
+
+def test_small_preset_reads_the_cache_and_says_how_to_fill_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.data.cache import cache_dir
+    from rbsl_lab.train import default_data_dir
+
+    monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "cache"))
+    assert cache_dir() == tmp_path / "cache" / "datasets" / "small"
+    cfg = resolve_config("gcsl", "push", "1-0", 0, "small")
+    assert default_data_dir(cfg) == cache_dir() and cfg.hidden == 256
+    assert default_data_dir(resolve_config("gcsl", "push", "1-0", 0, "tiny")).name == "datasets"
+    code, _, err = run_cli(["train", "--algo", "gcsl", "--task", "push", "--mix", "1-0", "--preset", "small",
+                            "--out", str(tmp_path / "r")], capsys)  # fmt: skip
+    assert code == 2
+    assert err.strip() == (
+        f"rbsl-lab: error: {cache_dir() / 'push_expert.npz'}: no such dataset (make it with 'rbsl-lab datasets cache')"
+    )
+
+
+def test_the_committed_checksums_cover_every_small_dataset() -> None:
+    from rbsl_lab.data.cache import SMALL_EPISODES, small_datasets
+
+    items = small_datasets()
+    assert [i.name for i in items] == [f"{t}_{p}.npz" for t in ("reach", "push", "pickandplace", "slide")
+                                       for p in ("expert", "random")]  # fmt: skip
+    assert all(i.sha256 is not None and len(i.sha256) == 64 for i in items)
+    assert {i.collect.episodes for i in items} == {SMALL_EPISODES}
+    assert {i.collect.seed for i in items if i.collect.policy == "expert"} == {10}
+
+
+def test_cache_builds_deterministically_and_verifies(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from dataclasses import replace
+
+    from rbsl_lab.data import cache
+    from rbsl_lab.data.collect import collect
+    from rbsl_lab.data.dataset import DatasetError, save
+
+    # a 4-episode stand-in for the budget, its checksum taken from a build in another folder
+    ref = tmp_path / "ref" / "reach_random.npz"
+    real = next(i for i in cache.small_datasets(["reach"]) if i.collect.policy == "random")
+    small = replace(real.collect, episodes=4)
+    save(collect(small), ref)
+    item = cache.CachedDataset("reach_random.npz", small, cache.file_sha256(ref))
+    monkeypatch.setattr(cache, "small_datasets", lambda tasks=None: [item])
+    folder = tmp_path / "cache"
+    assert cache.ensure_cached(["reach"], folder, workers=2) == [folder / "reach_random.npz"]
+    assert (folder / "reach_random.npz").read_bytes() == ref.read_bytes()  # 2 workers, same bytes
+    assert json.loads((folder / "reach_random.json").read_text())["episodes"] == 4
+    stamp = (folder / "reach_random.npz").stat().st_mtime_ns
+    cache.ensure_cached(["reach"], folder)  # present and matching: not rebuilt
+    assert (folder / "reach_random.npz").stat().st_mtime_ns == stamp
+    # a changed file is refused with one line, and left as it is
+    data = bytearray((folder / "reach_random.npz").read_bytes())
+    data[-30] ^= 0xFF
+    (folder / "reach_random.npz").write_bytes(bytes(data))
+    with pytest.raises(DatasetError, match=r"reach_random.npz: checksum [0-9a-f]{12}\.\.\. differs from the committed"):
+        cache.ensure_cached(["reach"], folder)
+    assert (folder / "reach_random.npz").read_bytes() == bytes(data)
+    assert np.frombuffer(bytes(data), np.uint8).size == len(ref.read_bytes())
