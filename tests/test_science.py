@@ -238,3 +238,30 @@ def test_cache_builds_deterministically_and_verifies(tmp_path: Path, monkeypatch
         cache.ensure_cached(["reach"], folder)
     assert (folder / "reach_random.npz").read_bytes() == bytes(data)
     assert np.frombuffer(bytes(data), np.uint8).size == len(ref.read_bytes())
+
+
+# ---- the ablation's switches ----------------------------------------------------------------
+
+
+def test_ablation_switches_no_filtering_and_no_penalty(tmp_path: Path) -> None:
+    import torch
+
+    from rbsl_lab.algos.recovery import negative_action_penalty
+    from rbsl_lab.data import load
+    from rbsl_lab.data.catalog import shipped_datasets_dir
+    from rbsl_lab.data.recovery import recovery_dataset, recovery_mask
+
+    ds = load(shipped_datasets_dir() / "reach_expert.npz")
+    paper = recovery_mask(ds.r, ds.c, ds.source, ds.task, "paper")
+    assert 0 < paper.sum() < ds.n_episodes  # the paper's filter keeps some episodes
+    assert recovery_dataset(ds, "none").n_episodes == ds.n_episodes
+    q = torch.tensor([[1.0, -2.0], [3.0, 0.5]])
+    assert negative_action_penalty(q, "none").item() == 0.0
+    assert negative_action_penalty(q, "zero_target").item() == pytest.approx((1 + 4 + 9 + 0.25) / 4)
+    from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.train import train
+
+    summary = train(resolve_config("rbsl", "reach", "0.1-0.9", 0, "smoke", neg_penalty="none"), tmp_path / "r")
+    lines = [json.loads(x) for x in (tmp_path / "r" / "metrics.jsonl").read_text().splitlines()]
+    assert all(m["loss/neg_penalty"] == 0.0 for m in lines if "loss/neg_penalty" in m)
+    assert any("loss/neg_penalty" in m for m in lines) and np.isfinite(summary["final"]["eval/success"])

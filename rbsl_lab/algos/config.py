@@ -79,11 +79,12 @@ class TrainConfig:
         alpha: TD3+BC trade-off of eq. 8 (paper: a hyperparameter with no value given; 1.0 here;
             release: per task and mixture).
         qc_absorbing: Paper eq. 9's ``(1 - c)`` factor in the Q_C target (release: none).
-        neg_penalty: Negative-action penalty: ``zero_target`` (paper) or ``linear`` (release).
+        neg_penalty: Negative-action penalty: ``zero_target`` (paper), ``linear`` (release) or
+            ``none`` (no penalty and no candidate actions: the ablation).
         neg_actions: Uniform candidate actions per state for the penalty (10).
         shaping: Cost shaping of eq. 12: ``paper`` or ``release`` (a no-op).
-        filtering: D_rec filtering: ``paper`` (R > 0 and C > 0) or ``release`` (expert part with
-            a cost step; all data for Reach).
+        filtering: D_rec filtering: ``paper`` (R > 0 and C > 0), ``release`` (expert part with
+            a cost step; all data for Reach) or ``none`` (every episode: the ablation).
         lam: Fixed Lagrange multiplier of eq. 10 (10).
         cost_limit: Constraint limit l in violations per episode (1.5), for eq. 5 and eq. 10.
         q_c_limit: The same limit on Q_C's per-step scale, l' (what the switch and pi_r's loss

@@ -57,12 +57,14 @@ def sample_negative_actions(
 
 
 def negative_action_penalty(q_neg: Tensor, penalty: str = "zero_target") -> Tensor:
-    """The OOD penalty on ``Q_r(s, a_neg, g)`` ``(B,)``: ``mean(q^2)`` (paper) or ``mean(q)`` (release)."""
+    """The OOD penalty on ``Q_r(s, a_neg, g)`` ``(B,)``: ``mean(q^2)`` (paper), ``mean(q)`` (release), 0 (``none``)."""
+    if penalty == "none":
+        return q_neg.new_zeros(())
     if penalty == "zero_target":
         return (q_neg**2).mean()
     if penalty == "linear":
         return q_neg.mean()
-    raise ValueError(f"unknown penalty {penalty!r}; valid: zero_target, linear")
+    raise ValueError(f"unknown penalty {penalty!r}; valid: zero_target, linear, none")
 
 
 def recovery_policy_loss(q_r: Tensor, q_c: Tensor, lam: float, limit: float) -> Tensor:

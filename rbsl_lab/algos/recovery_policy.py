@@ -68,9 +68,12 @@ class RecoveryPolicy(nn.Module):
             a2 = self.actor_target.act(x2)
             y_r = torch.clamp(b.r + cfg.gamma * self.q_r_target.value(x2, a2), 0.0, 1.0 / (1.0 - cfg.gamma))
             y_c = cost_q_target(b.c, self.q_c_target.value(x2, a2), cfg.gamma, cfg.qc_absorbing)
-        a_neg = sample_negative_actions(self.q_r, b.o, b.g, cfg.neg_actions, self.act_dim, self.generator, x)
         q_r = self.q_r.value(x, b.u)
-        penalty = negative_action_penalty(self.q_r.value(x, a_neg), cfg.neg_penalty)
+        if cfg.neg_penalty == "none":  # the ablation: no candidates drawn, no penalty
+            penalty = q_r.new_zeros(())
+        else:
+            a_neg = sample_negative_actions(self.q_r, b.o, b.g, cfg.neg_actions, self.act_dim, self.generator, x)
+            penalty = negative_action_penalty(self.q_r.value(x, a_neg), cfg.neg_penalty)
         q_r_loss = ((q_r - y_r) ** 2).mean() + penalty
         self.q_r_opt.zero_grad(set_to_none=True)
         q_r_loss.backward()

@@ -28,11 +28,13 @@ from rbsl_lab.errors import InvalidOptionError
 
 Variant = Literal["paper", "release"]
 VARIANTS: tuple[str, ...] = ("paper", "release")
+#: D_rec filterings: the paper's, the release's, and none (every episode; an ablation).
+FILTERINGS: tuple[str, ...] = ("paper", "release", "none")
 
 
-def _check(variant: str) -> None:
-    if variant not in VARIANTS:
-        raise InvalidOptionError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
+def _check(variant: str, valid: tuple[str, ...] = VARIANTS) -> None:
+    if variant not in valid:
+        raise InvalidOptionError(f"unknown variant {variant!r}; valid: {', '.join(valid)}")
 
 
 def discounted_sum(x: NDArray[np.float32], gamma: float = GAMMA) -> NDArray[np.float64]:
@@ -63,10 +65,13 @@ def recovery_mask(
         source: ``(N,)`` 0 expert, 1 random.
         task: Short task name (the release keeps everything for ``"reach"``).
         variant: ``"paper"``: ``R > 0`` and ``C > 0``; ``"release"``: expert episodes with at
-            least one cost step (all episodes for Reach).
+            least one cost step (all episodes for Reach); ``"none"``: every episode (the
+            ablation without filtering).
         gamma: Discount of ``R`` and ``C``.
     """
-    _check(variant)
+    _check(variant, FILTERINGS)
+    if variant == "none":
+        return np.ones(r.shape[0], dtype=bool)
     if variant == "paper":
         mask: NDArray[np.bool_] = expert_mask(r, gamma) & (discounted_sum(c, gamma) > 0.0)
         return mask
