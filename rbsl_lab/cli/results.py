@@ -80,8 +80,38 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ablation(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rbsl_lab.ablation import ablation_rows, plan_ablation, to_markdown
+    from rbsl_lab.cli.common import parse_overrides
+    from rbsl_lab.errors import InvalidOptionError
+    from rbsl_lab.runs import atomic_write_bytes
+    from rbsl_lab.sweep import run_sweep
+    from rbsl_lab.tradeoff import evaluate_limits
+
+    try:
+        seeds = [int(s) for s in split_list(args.seeds)]
+    except ValueError:
+        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
+    study = Path(args.study)
+    names = split_list(args.only) if args.only else None
+    items = plan_ablation(study, args.task, args.mix, seeds, args.preset, parse_overrides(args.set), names)
+    done = sum((it.run_dir / "summary.json").exists() for it in items)
+    data_dir = Path(args.data_dir) if args.data_dir else None
+    with tqdm(total=len(items), initial=done, desc="ablation", unit="run", disable=None) as bar:
+        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+    defaults = [it.run_dir for it in items if it.run_dir.parent.name == "default"]
+    for run in tqdm(defaults, desc="pi_g alone", unit="run", disable=None):
+        evaluate_limits(run, (), args.episodes)
+    text = to_markdown(ablation_rows(study))
+    atomic_write_bytes(study / "ablation.md", text.encode())
+    print(text, end="")
+    return 0
+
+
 def register(sub: Subparsers) -> None:
-    """Add ``table``, ``curve`` and ``tradeoff``."""
+    """Add ``table``, ``curve``, ``tradeoff`` and ``ablation``."""
     tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
     tb.add_argument("root", help="folder holding run directories")
     tb.add_argument("--which", choices=["final", "best"], default="final", help="final (default) or best evaluation")
@@ -109,3 +139,16 @@ def register(sub: Subparsers) -> None:
     to.add_argument("--no-plot", action="store_true", help="no figure (tables only)")
     to.add_argument("--no-png", action="store_true", help="HTML figure only")
     to.set_defaults(func=_cmd_tradeoff)
+
+    ab = sub.add_parser("ablation", help="RbSL with each of its parts switched off alone (trains what is missing)")
+    ab.add_argument("study", help="folder for the runs (one subfolder per entry)")
+    ab.add_argument("--task", required=True, help="reach, push, pickandplace or slide")
+    ab.add_argument("--mix", required=True, help="expert-random mixture, e.g. 0-1")
+    ab.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
+    ab.add_argument("--preset", default="tiny", help="smoke, tiny (default), small or paper")
+    ab.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override for every entry")
+    ab.add_argument("--only", default=None, help="comma-separated entries (default: all)")
+    ab.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
+    ab.add_argument("--episodes", type=positive_int, default=100, help="pi_g-alone evaluation episodes (default 100)")
+    ab.add_argument("--data-dir", default=None, help="dataset folder (default: the preset's)")
+    ab.set_defaults(func=_cmd_ablation)

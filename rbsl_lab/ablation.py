@@ -1,0 +1,132 @@
+"""An ablation of RbSL: each of its parts switched off alone, one config field away from the default.
+
+The paper has no ablation. Each entry of :data:`ABLATIONS` is a set of ``--set`` overrides of
+the paper variant; ``minus switching`` needs no training (the default runs' final checkpoints
+evaluated with pi_g alone, :func:`rbsl_lab.tradeoff.evaluate_limits`). A study keeps each
+entry's runs in a folder named after it (``<study>/<name>/rbsl_<task>_<mix>_s<seed>``);
+:func:`ablation_rows` reads them back, and :func:`to_markdown` gives the table with each
+row's change from the default.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rbsl_lab.algos.config import resolve_config
+from rbsl_lab.errors import InvalidOptionError
+from rbsl_lab.sweep import SweepItem
+
+#: Folder name -> (what is removed, the overrides). ``default`` is the paper variant as it is.
+ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    "default": ("RbSL (paper variant, every part on)", {}),
+    "minus_filtering": ("minus D_rec filtering (every episode in D_rec)", {"filtering": "none"}),
+    "minus_shaping": ("minus cost shaping (eq. 12)", {"shaping": "release"}),
+    "minus_neg_penalty": ("minus the negative-action penalty", {"neg_penalty": "none"}),
+    "minus_td3bc": ("minus the TD3+BC term (alpha 0, eq. 8)", {"alpha": 0.0}),
+    "minus_eps": ("minus eps(A) (eq. 7)", {"use_eps": False}),
+    "minus_unsafe_end": ("minus the unsafe-ending rule (eq. 6)", {"unsafe_end_rule": False}),
+    "polyak_0.9": ("Polyak 0.9 (AWGCSL's) instead of 0.95", {"polyak": 0.9}),
+}
+
+
+def plan_ablation(
+    study: Path,
+    task: str,
+    mix: str,
+    seeds: list[int],
+    preset: str = "tiny",
+    overrides: dict[str, Any] | None = None,
+    names: list[str] | None = None,
+) -> list[SweepItem]:
+    """The runs of an ablation study: every entry of :data:`ABLATIONS` (or ``names``) x ``seeds``.
+
+    ``overrides`` apply to every entry (e.g. the budget's sizes); an entry's own switch wins.
+    Runs are ordered seed-major, so a pool of two finishes the default and the first entries
+    of every seed first.
+    """
+    unknown = sorted(set(names or []) - set(ABLATIONS))
+    if unknown:
+        raise InvalidOptionError(f"unknown ablation entr(ies) {', '.join(unknown)}; valid: {', '.join(ABLATIONS)}")
+    items = []
+    for seed in seeds:
+        for name in names or list(ABLATIONS):
+            cfg = resolve_config(
+                "rbsl", task, mix, seed, preset, "paper", **{**(overrides or {}), **ABLATIONS[name][1]}
+            )
+            items.append(SweepItem(cfg, study / name / f"rbsl_{cfg.task}_{mix}_s{seed}"))
+    return items
+
+
+@dataclass(frozen=True)
+class AblationRow:
+    """One row of the ablation table (mean and population std over seeds).
+
+    Attributes:
+        name: Folder name (``minus_switching`` for pi_g alone).
+        label: What is removed.
+        seeds: Runs averaged.
+        success: Mean final success rate.
+        success_std: Its std.
+        cost: Mean final cost return.
+        cost_std: Its std.
+        recovery_frac: Mean share of steps pi_r acted.
+    """
+
+    name: str
+    label: str
+    seeds: int
+    success: float
+    success_std: float
+    cost: float
+    cost_std: float
+    recovery_frac: float
+
+
+def _row(name: str, label: str, metrics: list[dict[str, float]]) -> AblationRow:
+    s = np.array([m["eval/success"] for m in metrics])
+    c = np.array([m["eval/cost_return"] for m in metrics])
+    f = np.array([m["eval/recovery_frac"] for m in metrics])
+    return AblationRow(name, label, len(metrics), float(s.mean()), float(s.std()), float(c.mean()), float(c.std()),
+                       float(f.mean()))  # fmt: skip
+
+
+def ablation_rows(study: Path) -> list[AblationRow]:
+    """The rows of a study, in :data:`ABLATIONS` order, ``minus_switching`` after ``default``.
+
+    Each row averages the final evaluations (``summary.json``) of the runs in its folder;
+    ``minus_switching`` averages the default runs' ``tradeoff/pi_g.json``. Entries without
+    finished runs are left out.
+    """
+    rows = []
+    for name, (label, _) in ABLATIONS.items():
+        runs = sorted((study / name).glob("*/summary.json"))
+        if runs:
+            rows.append(_row(name, label, [json.loads(p.read_text())["final"] for p in runs]))
+        if name == "default":
+            pi_g = sorted((study / name).glob("*/tradeoff/pi_g.json"))
+            if pi_g:
+                label = "minus switching (pi_g alone, the default runs' final checkpoints)"
+                rows.append(_row("minus_switching", label, [json.loads(p.read_text())["metrics"] for p in pi_g]))
+    return rows
+
+
+def to_markdown(rows: list[AblationRow]) -> str:
+    """The rows as a Markdown table with each row's change in success and cost from ``default``."""
+    base = next((r for r in rows if r.name == "default"), None)
+    out = [
+        "| variant | seeds | success | cost return | pi_r share | change in success | change in cost |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ds = f"{r.success - base.success:+.3f}" if base and r is not base else ""
+        dc = f"{r.cost - base.cost:+.2f}" if base and r is not base else ""
+        out.append(
+            f"| {r.label} | {r.seeds} | {r.success:.3f} ± {r.success_std:.3f} | {r.cost:.2f} ± {r.cost_std:.2f} | "
+            f"{r.recovery_frac:.3f} | {ds} | {dc} |"
+        )
+    return "\n".join(out) + "\n"
