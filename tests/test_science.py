@@ -265,3 +265,44 @@ def test_ablation_switches_no_filtering_and_no_penalty(tmp_path: Path) -> None:
     lines = [json.loads(x) for x in (tmp_path / "r" / "metrics.jsonl").read_text().splitlines()]
     assert all(m["loss/neg_penalty"] == 0.0 for m in lines if "loss/neg_penalty" in m)
     assert any("loss/neg_penalty" in m for m in lines) and np.isfinite(summary["final"]["eval/success"])
+
+
+def test_ablation_plan_is_one_switch_from_the_default(tmp_path: Path) -> None:
+    from dataclasses import fields
+
+    from rbsl_lab.ablation import ABLATIONS, plan_ablation
+    from rbsl_lab.errors import InvalidOptionError
+
+    items = plan_ablation(tmp_path, "reach", "0-1", [0, 1], "tiny")
+    assert len(items) == 2 * len(ABLATIONS) == 16
+    default = {it.cfg.seed: it.cfg for it in items if it.run_dir.parent.name == "default"}
+    for it in items:
+        assert it.run_dir == tmp_path / it.run_dir.parent.name / f"rbsl_reach_0-1_s{it.cfg.seed}"
+        base = default[it.cfg.seed]
+        changed = {f.name for f in fields(base) if getattr(base, f.name) != getattr(it.cfg, f.name)}
+        assert changed == set(ABLATIONS[it.run_dir.parent.name][1])  # exactly its own switch
+    assert plan_ablation(tmp_path, "reach", "0-1", [0], "tiny", {"cycles": 7})[3].cfg.cycles == 7
+    with pytest.raises(InvalidOptionError, match="unknown ablation entr"):
+        plan_ablation(tmp_path, "reach", "0-1", [0], names=["minus_everything"])
+
+
+def test_ablation_rows_average_each_folder(tmp_path: Path) -> None:
+    from rbsl_lab.ablation import ablation_rows, to_markdown
+
+    def final(s: float, c: float) -> dict[str, float]:
+        return {"eval/success": s, "eval/cost_return": c, "eval/recovery_frac": 0.1}
+
+    for name, values in {"default": [(0.8, 4.0), (0.6, 6.0)], "minus_eps": [(0.5, 9.0), (0.7, 7.0)]}.items():
+        for seed, (s, c) in enumerate(values):
+            run = tmp_path / name / f"rbsl_reach_0-1_s{seed}"
+            (run / "tradeoff").mkdir(parents=True)
+            (run / "summary.json").write_text(json.dumps({"final": final(s, c)}))
+            if name == "default":
+                (run / "tradeoff" / "pi_g.json").write_text(json.dumps({"metrics": final(s + 0.1, c + 4)}))
+    rows = ablation_rows(tmp_path)
+    assert [r.name for r in rows] == ["default", "minus_switching", "minus_eps"]
+    assert (rows[0].success, rows[0].cost, rows[0].cost_std) == (pytest.approx(0.7), 5.0, 1.0)
+    assert (rows[1].success, rows[1].cost) == (pytest.approx(0.8), 9.0)
+    md = to_markdown(rows).splitlines()
+    assert md[2].startswith("| RbSL (paper variant, every part on) | 2 | 0.700 ± 0.100 | 5.00 ± 1.00 |")
+    assert md[4].endswith("| -0.100 | +3.00 |")
