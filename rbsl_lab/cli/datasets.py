@@ -123,10 +123,19 @@ def _cmd_cache(args: argparse.Namespace) -> int:
         bar[-1].update(n)
 
     try:
-        paths = ensure_cached(task_list(args.tasks), folder, args.workers, on_start=start, on_progress=progress)
+        paths = ensure_cached(
+            task_list(args.tasks), folder, args.workers, on_start=start, on_progress=progress,
+            check=not args.print_checksums,
+        )  # fmt: skip
     finally:
         if bar:
             bar.pop().close()
+    if args.print_checksums:
+        from rbsl_lab.data.cache import file_sha256
+
+        for path in paths:
+            print(f"{file_sha256(path)}  {path.name}")
+        return 0
     print(f"{len(paths)} datasets of the small budget in {folder}, each matching its committed checksum")
     return 0
 
@@ -153,6 +162,9 @@ def register(sub: Subparsers) -> None:
     cache.add_argument("--tasks", default="all", help="comma-separated tasks or 'all' (default)")
     cache.add_argument("--workers", type=positive_int, default=2, help="processes (output does not depend on it)")
     cache.add_argument("--dir", default=None, help="cache folder (default: $RBSL_LAB_CACHE/datasets/small)")
+    cache.add_argument(
+        "--print-checksums", action="store_true", help="print each file's sha256 instead of checking it (maintainers)"
+    )
     cache.set_defaults(func=_cmd_cache)
     mixp = dsub.add_parser("mix", help="an expert-random mixture of two datasets (e.g. 0.5-0.5)")
     mixp.add_argument("--expert", required=True, help="expert dataset .npz")

@@ -103,6 +103,7 @@ def ensure_cached(
     workers: int = 1,
     on_start: Callable[[CachedDataset], None] | None = None,
     on_progress: Callable[[int], None] | None = None,
+    check: bool = True,
 ) -> list[Path]:
     """Build the missing ``small`` datasets of ``tasks`` and verify every one.
 
@@ -112,6 +113,8 @@ def ensure_cached(
         workers: Collection processes (the bytes do not depend on it).
         on_start: Called before a dataset is collected.
         on_progress: Called with the episodes just collected.
+        check: Verify each file against its committed checksum (``False`` only to record the
+            checksums of a new budget: ``rbsl-lab datasets cache --print-checksums``).
 
     Returns:
         The paths of the datasets, expert then random per task.
@@ -130,6 +133,7 @@ def ensure_cached(
             command = make_command(item.collect, str(path))
             ds = collect(item.collect, workers=workers, on_progress=on_progress, command=command)
             save(ds, path)
-        verify(item, folder)
+        if check:
+            verify(item, folder)
         paths.append(path)
     return paths

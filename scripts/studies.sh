@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# The studies of results/ (two runs at a time on 2 cores). Finished runs are skipped and killed
+# ones resumed, so any part can be rerun after a stop.
+#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|publish|all]   (default: runs/studies all)
+# cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
+#           each checked against rbsl_lab/reference/small_datasets.sha256.
+# budget:   GCSL on expert data (1-0) at the small preset on all four tasks, beside half the
+#           expert's success (the budget's learning target).
+# figure3:  the four cells of the paper's Figure 3 (Push, PickAndPlace, Slide 0.5-0.5; Reach 0-1)
+#           at the small preset, five algorithms, seeds $SEEDS (default 0).
+# tradeoff: RbSL's final checkpoints of figure3 re-evaluated at l in {0.5, 1, 1.5, 3} and with
+#           pi_g alone, against the other algorithms (no retraining).
+# ablation_reach: RbSL on ReachObstacle 0-1 at the tiny preset with each part switched off
+#           alone, 3 seeds.
+# publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
+#           study's tables and figures into results/<study>/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root="${1:-runs/studies}"
+part="${2:-all}"
+lab=.venv/bin/rbsl-lab
+py=.venv/bin/python
+seeds="${SEEDS:-0}"
+cache="$($py -c 'from rbsl_lab.data.cache import cache_dir; print(cache_dir())')"
+
+want() { [ "$part" = "$1" ] || [ "$part" = all ]; }
+
+if want cache; then
+  $lab datasets cache --workers 2
+fi
+
+if want budget; then
+  $lab sweep --algos gcsl --tasks all --mixes 1-0 --seeds "$seeds" --preset small --out "$root/budget"
+  $py scripts/study_tables.py budget "$root/budget" "$cache"
+fi
+
+if want figure3; then
+  $lab sweep --algos gcsl,wgcsl,gofar,amlag,rbsl --tasks push,pickandplace,slide --mixes 0.5-0.5 --seeds "$seeds" \
+    --preset small --out "$root/figure3"
+  $lab sweep --algos gcsl,wgcsl,gofar,amlag,rbsl --tasks reach --mixes 0-1 --seeds "$seeds" --preset small \
+    --out "$root/figure3"
+fi
+
+if want tradeoff; then
+  $lab tradeoff "$root/figure3" --limits 0.5,1,1.5,3 --episodes 100 --no-plot
+fi
+
+if want ablation_reach; then
+  $lab ablation "$root/ablation_reach" --task reach --mix 0-1 --seeds 0,1,2 --preset tiny
+fi
+
+if want publish; then
+  for study in budget figure3 ablation_reach; do
+    [ -d "$root/$study" ] || continue
+    out="results/$study"
+    rm -rf "$out"
+    mkdir -p "$out"
+    while IFS= read -r summary; do
+      run="$(dirname "$summary")"
+      dest="$out/${run#"$root/$study/"}"
+      mkdir -p "$dest"
+      cp "$run"/config.json "$run"/summary.json "$run"/metrics.jsonl "$run"/status.json "$dest/"
+      if [ -d "$run/tradeoff" ]; then cp -r "$run/tradeoff" "$dest/"; fi
+    done < <(find "$root/$study" -name summary.json | sort)
+    if [ "$study" != ablation_reach ]; then  # one cell per folder there: its table is ablation.md
+      $lab table "$out" > "$out/table.txt"
+      $lab table "$out" --format markdown > "$out/table.md"
+      $lab table "$out" --format csv > "$out/table.csv"
+    fi
+    $py scripts/study_tables.py times "$out" > "$out/times.md"
+  done
+  if [ -d results/budget ]; then $py scripts/study_tables.py budget results/budget "$cache" > results/budget/budget.md; fi
+  if [ -d results/figure3 ]; then
+    $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
+    $lab plot results/figure3 --out results/figure3/plots --no-png
+  fi
+  if [ -d results/ablation_reach ]; then
+    $py -c 'import sys; from pathlib import Path; from rbsl_lab.ablation import ablation_rows, to_markdown
+sys.stdout.write(to_markdown(ablation_rows(Path("results/ablation_reach"))))' > results/ablation_reach/ablation.md
+  fi
+fi
