@@ -170,7 +170,7 @@ def register(sub: Subparsers) -> None:
     tr.add_argument("--task", help="reach, push, pickandplace or slide")
     tr.add_argument("--mix", help="expert-random mixture, e.g. 0.5-0.5")
     tr.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    tr.add_argument("--preset", default="tiny", help="smoke, tiny (default) or paper")
+    tr.add_argument("--preset", default="tiny", help="smoke, tiny (default), small (the cached larger data) or paper")
     tr.add_argument("--variant", default="paper", help="paper (default) or release")
     tr.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
     tr.add_argument("--out", help="new run directory")
@@ -203,7 +203,7 @@ def register(sub: Subparsers) -> None:
         "--mixes", default="0.5-0.5", help="comma-separated mixtures, or 'paper': each task's Table I mixtures"
     )
     sw.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
-    sw.add_argument("--preset", default="tiny", help="smoke, tiny or paper")
+    sw.add_argument("--preset", default="tiny", help="smoke, tiny, small or paper")
     sw.add_argument("--variant", default="paper", help="paper or release")
     sw.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
     sw.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
