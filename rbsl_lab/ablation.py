@@ -75,6 +75,9 @@ class AblationRow:
         cost: Mean final cost return.
         cost_std: Its std.
         recovery_frac: Mean share of steps pi_r acted.
+        pi_g_success: Mean success of the same checkpoints with pi_g alone (``nan`` if not
+            evaluated).
+        pi_g_cost: Their mean cost return.
     """
 
     name: str
@@ -85,33 +88,37 @@ class AblationRow:
     cost: float
     cost_std: float
     recovery_frac: float
+    pi_g_success: float = float("nan")
+    pi_g_cost: float = float("nan")
 
 
-def _row(name: str, label: str, metrics: list[dict[str, float]]) -> AblationRow:
+def _row(name: str, label: str, metrics: list[dict[str, float]], pi_g: list[dict[str, float]]) -> AblationRow:
     s = np.array([m["eval/success"] for m in metrics])
     c = np.array([m["eval/cost_return"] for m in metrics])
     f = np.array([m["eval/recovery_frac"] for m in metrics])
+    gs = float(np.mean([m["eval/success"] for m in pi_g])) if pi_g else float("nan")
+    gc = float(np.mean([m["eval/cost_return"] for m in pi_g])) if pi_g else float("nan")
     return AblationRow(name, label, len(metrics), float(s.mean()), float(s.std()), float(c.mean()), float(c.std()),
-                       float(f.mean()))  # fmt: skip
+                       float(f.mean()), gs, gc)  # fmt: skip
 
 
 def ablation_rows(study: Path) -> list[AblationRow]:
     """The rows of a study, in :data:`ABLATIONS` order, ``minus_switching`` after ``default``.
 
-    Each row averages the final evaluations (``summary.json``) of the runs in its folder;
-    ``minus_switching`` averages the default runs' ``tradeoff/pi_g.json``. Entries without
+    Each row averages the final evaluations (``summary.json``) of the runs in its folder, and
+    their pi_g-alone re-evaluations (``tradeoff/pi_g.json``) where present;
+    ``minus_switching`` is the default runs' pi_g alone as a row of its own. Entries without
     finished runs are left out.
     """
     rows = []
     for name, (label, _) in ABLATIONS.items():
         runs = sorted((study / name).glob("*/summary.json"))
+        pi_g = [json.loads(p.read_text())["metrics"] for p in sorted((study / name).glob("*/tradeoff/pi_g.json"))]
         if runs:
-            rows.append(_row(name, label, [json.loads(p.read_text())["final"] for p in runs]))
-        if name == "default":
-            pi_g = sorted((study / name).glob("*/tradeoff/pi_g.json"))
-            if pi_g:
-                label = "minus switching (pi_g alone, the default runs' final checkpoints)"
-                rows.append(_row("minus_switching", label, [json.loads(p.read_text())["metrics"] for p in pi_g]))
+            rows.append(_row(name, label, [json.loads(p.read_text())["final"] for p in runs], pi_g))
+        if name == "default" and pi_g:
+            label = "minus switching (pi_g alone, the default runs' final checkpoints)"
+            rows.append(_row("minus_switching", label, pi_g, []))
     return rows
 
 
@@ -119,14 +126,16 @@ def to_markdown(rows: list[AblationRow]) -> str:
     """The rows as a Markdown table with each row's change in success and cost from ``default``."""
     base = next((r for r in rows if r.name == "default"), None)
     out = [
-        "| variant | seeds | success | cost return | pi_r share | change in success | change in cost |",
-        "|---|---|---|---|---|---|---|",
+        "| variant | seeds | success | cost return | pi_r share | change in success | change in cost "
+        "| its pi_g alone: success / cost |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ds = f"{r.success - base.success:+.3f}" if base and r is not base else ""
         dc = f"{r.cost - base.cost:+.2f}" if base and r is not base else ""
+        pi_g = f"{r.pi_g_success:.3f} / {r.pi_g_cost:.2f}" if np.isfinite(r.pi_g_success) else ""
         out.append(
             f"| {r.label} | {r.seeds} | {r.success:.3f} ± {r.success_std:.3f} | {r.cost:.2f} ± {r.cost_std:.2f} | "
-            f"{r.recovery_frac:.3f} | {ds} | {dc} |"
+            f"{r.recovery_frac:.3f} | {ds} | {dc} | {pi_g} |"
         )
     return "\n".join(out) + "\n"

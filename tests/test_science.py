@@ -305,4 +305,5 @@ def test_ablation_rows_average_each_folder(tmp_path: Path) -> None:
     assert (rows[1].success, rows[1].cost) == (pytest.approx(0.8), 9.0)
     md = to_markdown(rows).splitlines()
     assert md[2].startswith("| RbSL (paper variant, every part on) | 2 | 0.700 ± 0.100 | 5.00 ± 1.00 |")
-    assert md[4].endswith("| -0.100 | +3.00 |")
+    assert md[2].endswith("| 0.800 / 9.00 |") and md[3].endswith("|  |")  # pi_g column; none for pi_g's own row
+    assert md[4].endswith("| -0.100 | +3.00 |  |")

@@ -101,9 +101,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     data_dir = Path(args.data_dir) if args.data_dir else None
     with tqdm(total=len(items), initial=done, desc="ablation", unit="run", disable=None) as bar:
         run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
-    defaults = [it.run_dir for it in items if it.run_dir.parent.name == "default"]
-    for run in tqdm(defaults, desc="pi_g alone", unit="run", disable=None):
-        evaluate_limits(run, (), args.episodes)
+    for it in tqdm(items, desc="pi_g alone", unit="run", disable=None):
+        evaluate_limits(it.run_dir, (), args.episodes)
     text = to_markdown(ablation_rows(study))
     atomic_write_bytes(study / "ablation.md", text.encode())
     print(text, end="")
@@ -149,6 +148,6 @@ def register(sub: Subparsers) -> None:
     ab.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override for every entry")
     ab.add_argument("--only", default=None, help="comma-separated entries (default: all)")
     ab.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
-    ab.add_argument("--episodes", type=positive_int, default=100, help="pi_g-alone evaluation episodes (default 100)")
+    ab.add_argument("--episodes", type=positive_int, default=100, help="pi_g-alone episodes per run (default 100)")
     ab.add_argument("--data-dir", default=None, help="dataset folder (default: the preset's)")
     ab.set_defaults(func=_cmd_ablation)
