@@ -258,7 +258,7 @@ def tradeoff_curves(points: list[Point]) -> go.Figure:
     fig.update_xaxes(title_text="cost return (violating steps per episode)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
     fig.update_layout(
-        title="RbSL's switching limit against the other algorithms (final checkpoints; mean ± std over seeds)",
+        title="RbSL over its limit l vs the others (final checkpoints, mean ± std)",
         template="plotly_white",
         width=max(620, 460 * len(cells)),
         height=480,
