@@ -307,3 +307,32 @@ def test_ablation_rows_average_each_folder(tmp_path: Path) -> None:
     assert md[2].startswith("| RbSL (paper variant, every part on) | 2 | 0.700 ± 0.100 | 5.00 ± 1.00 |")
     assert md[2].endswith("| 0.800 / 9.00 |") and md[3].endswith("|  |")  # pi_g column; none for pi_g's own row
     assert md[4].endswith("| -0.100 | +3.00 |  |")
+
+
+def test_budget_and_times_tables(tmp_path: Path) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "study_tables.py"
+    spec = importlib.util.spec_from_file_location("study_tables", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    data = tmp_path / "data"
+    data.mkdir()
+    study = tmp_path / "budget"
+    for task, expert, successes in (("push", 0.94, (0.5, 0.4)), ("slide", 0.36, (0.2, 0.2))):
+        (data / f"{task}_expert.json").write_text(json.dumps({"success_rate": expert}))
+        for seed, s in enumerate(successes):
+            run = study / f"gcsl_{task}_1-0_s{seed}"
+            run.mkdir(parents=True)
+            final = {"eval/success": s, "eval/cost_return": 5.0, "eval/recovery_frac": 0.0}
+            summary = {"task": task, "mix": "1-0", "algo": "gcsl", "seed": seed, "final": final,
+                       "best": {"metrics": final}, "wall_seconds_last_session": 120.0 + 60 * seed}  # fmt: skip
+            (run / "summary.json").write_text(json.dumps(summary))
+            (run / "status.json").write_text(json.dumps({"started": 1000.0 + 60 * seed, "ended": 1200.0 + 60 * seed}))
+    table = mod.budget(study, data).splitlines()
+    assert table[2] == "| PushObstacle | 0.940 | 0.470 | 0.450 ± 0.050 | 2 | no |"
+    assert table[3] == "| SlideObstacle | 0.360 | 0.180 | 0.200 ± 0.000 | 2 | yes |"
+    times = mod.times([study])
+    assert "| budget | gcsl | push | 1-0 | 2 | 2.5 (2.0-3.0) |" in times
+    assert "- budget: 4 runs, 4 minutes from the first start to the last end" in times
