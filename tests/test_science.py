@@ -189,6 +189,8 @@ def test_small_preset_reads_the_cache_and_says_how_to_fill_it(
     assert cache_dir() == tmp_path / "cache" / "datasets" / "small"
     cfg = resolve_config("gcsl", "push", "1-0", 0, "small")
     assert default_data_dir(cfg) == cache_dir() and cfg.hidden == 256
+    assert (cfg.goal_updates, resolve_config("gcsl", "slide", "1-0", 0, "small").goal_updates) == (40, 20)  # Push's own
+    assert resolve_config("gcsl", "push", "1-0", 0, "tiny").goal_updates == 20
     assert default_data_dir(resolve_config("gcsl", "push", "1-0", 0, "tiny")).name == "datasets"
     code, _, err = run_cli(["train", "--algo", "gcsl", "--task", "push", "--mix", "1-0", "--preset", "small",
                             "--out", str(tmp_path / "r")], capsys)  # fmt: skip

@@ -265,6 +265,13 @@ _PRESETS: dict[str, dict[str, Any]] = {
     ),
 }  # fmt: skip
 
+#: Per-task changes to a preset: Push needs more goal-side updates than the other tasks to
+#: learn from 2,000 expert episodes (GCSL 1-0, seed 0: 0.38-0.44 final after 8,000-12,000
+#: updates, README "Results"), so the small preset gives it 40 per cycle (16,000 in all).
+_TASK_PRESETS: dict[tuple[str, str], dict[str, Any]] = {
+    ("small", "push"): dict(goal_updates=40),
+}
+
 
 def release_alpha(task: str, expert_share: float) -> float:
     """The release's TD3+BC alpha per task and mixture (REFERENCE section 3)."""
@@ -312,6 +319,7 @@ def resolve_config(
     share, _ = parse_mixture(mix)
     cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
     cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
+    cfg = replace(cfg, **_TASK_PRESETS.get((preset, spec.name), {}))
     if algo != "rbsl":
         # The baselines as their authors built them: no unsafe-ending rule (it is RbSL's eq. 6),
         # AWGCSL's Polyak coefficient 0.9, GoFAR without relabelling and with lr 1e-3, AM with
