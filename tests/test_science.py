@@ -338,3 +338,30 @@ def test_budget_and_times_tables(tmp_path: Path) -> None:
     times = mod.times([study])
     assert "| budget | gcsl | push | 1-0 | 2 | 2.5 (2.0-3.0) |" in times
     assert "- budget: 4 runs, 4 minutes from the first start to the last end" in times
+
+
+def test_sweep_at_small_builds_the_missing_datasets(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from dataclasses import replace
+
+    from rbsl_lab.data import cache
+    from rbsl_lab.data.collect import collect
+    from rbsl_lab.data.dataset import save
+
+    monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "cache"))
+    real = cache.small_datasets(["reach"])[0]
+    assert real.name == "reach_expert.npz"
+    small = replace(real.collect, episodes=3)
+    save(collect(small), tmp_path / "ref" / "reach_expert.npz")
+    item = cache.CachedDataset(real.name, small, cache.file_sha256(tmp_path / "ref" / "reach_expert.npz"))
+    monkeypatch.setattr(cache, "small_datasets", lambda tasks=None: [item])
+    tiny = ["cycles=2", "eval_every=1", "eval_episodes=1", "final_episodes=1", "hidden=16", "goal_updates=1"]
+    argv = ["sweep", "--algos", "gcsl", "--tasks", "reach", "--mixes", "1-0", "--seeds", "0", "--preset", "small",
+            "--workers", "1", "--out", str(tmp_path / "runs")] + [a for s in tiny for a in ("--set", s)]  # fmt: skip
+    code, _, err = run_cli(argv, capsys)
+    assert code == 0, err
+    built = cache.cache_dir() / "reach_expert.npz"
+    assert built.read_bytes() == (tmp_path / "ref" / "reach_expert.npz").read_bytes()
+    data = json.loads((tmp_path / "runs" / "gcsl_reach_1-0_s0" / "data.json").read_text())
+    assert data["data_dir"] == str(cache.cache_dir().resolve()) and data["episodes"] == 3

@@ -105,34 +105,36 @@ def _cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_cache(args: argparse.Namespace) -> int:
+def fill_cache(tasks: list[str], folder: Path | None, workers: int, check: bool = True) -> list[Path]:
+    """Build the small preset's missing datasets of ``tasks`` with a progress bar each; check them all."""
     from tqdm import tqdm
 
-    from rbsl_lab.cli.common import task_list
     from rbsl_lab.data.cache import CachedDataset, cache_dir, ensure_cached
 
-    folder = Path(args.dir) if args.dir else cache_dir("small")
-    bar: list[tqdm[None]] = []
+    bars: list[tqdm[None]] = []
 
     def start(item: CachedDataset) -> None:
-        if bar:
-            bar.pop().close()
-        bar.append(tqdm(total=item.collect.episodes, desc=item.name, unit="ep", disable=None))
-
-    def progress(n: int) -> None:
-        bar[-1].update(n)
+        if bars:
+            bars.pop().close()
+        bars.append(tqdm(total=item.collect.episodes, desc=f"dataset {item.name}", unit="ep", disable=None))
 
     try:
-        paths = ensure_cached(
-            task_list(args.tasks), folder, args.workers, on_start=start, on_progress=progress,
-            check=not args.print_checksums,
+        return ensure_cached(
+            tasks, folder or cache_dir("small"), workers, on_start=start,
+            on_progress=lambda n: bars[-1].update(n), check=check,
         )  # fmt: skip
     finally:
-        if bar:
-            bar.pop().close()
-    if args.print_checksums:
-        from rbsl_lab.data.cache import file_sha256
+        if bars:
+            bars.pop().close()
 
+
+def _cmd_cache(args: argparse.Namespace) -> int:
+    from rbsl_lab.cli.common import task_list
+    from rbsl_lab.data.cache import cache_dir, file_sha256
+
+    folder = Path(args.dir) if args.dir else cache_dir("small")
+    paths = fill_cache(task_list(args.tasks), folder, args.workers, check=not args.print_checksums)
+    if args.print_checksums:
         for path in paths:
             print(f"{file_sha256(path)}  {path.name}")
         return 0

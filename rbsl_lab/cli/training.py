@@ -101,6 +101,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )  # fmt: skip
     done = sum((it.run_dir / "summary.json").exists() for it in items)
     data_dir = Path(args.data_dir) if args.data_dir else None
+    if data_dir is None and any(it.cfg.preset == "small" for it in items):
+        from rbsl_lab.cli.datasets import fill_cache
+
+        fill_cache(sorted({it.cfg.task for it in items if it.cfg.preset == "small"}), None, args.workers)
     failed: list[str] = []
     with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
         if args.backend == "ray":
