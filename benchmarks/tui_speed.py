@@ -1,15 +1,25 @@
-"""How fast ``rbsl-lab tui`` starts and answers with 200 run directories on disk.
+"""How fast ``rbsl-lab tui`` starts and answers with 200 run directories on disk, in a real terminal.
 
 Writes 200 run directories (finished, cancelled, interrupted, failed; ~40 metric lines each) to
-a temporary root, then measures, in one run of this script:
+a temporary root, then runs ``python -m rbsl_lab.cli tui`` in a pseudo-terminal of 120 x 40 (the
+real Linux driver, as a user runs it; no Pilot, no headless mode) and measures:
 
-- **startup**: a fresh ``python`` process, from its spawn to the runs table holding all 200 rows
-  (interpreter, imports, Textual, the first scan), headless at 120 x 40, median of 3;
-- **key press**: in one app, the time a key takes from being sent to being handled and the
-  screen refreshed (``pilot.press``, which also waits for the app to go idle): cursor moves,
-  typing a filter, changing the sort, opening a run; wall time, and the process's CPU time
-  (what the app itself computed, less dependent on a loaded machine); beside it the same cursor
-  keys on a bare Textual DataTable of the same size, measured in the same run.
+- **startup**: from spawning the process to the terminal receiving the counts line
+  ``200 runs: ...`` (painted in the same frame as the full table), median of 3;
+- **key press**: from writing the key's bytes to the terminal until the terminal has received
+  every piece of screen text the key changes (the *frame carrying the change*, e.g. for a cursor
+  move both the newly highlighted row and the info line naming its run; for a filter letter the
+  input's text and, when the set of shown runs changes, the new counts line), for cursor moves,
+  typing a filter, changing the sort, opening a run (its title, then its evaluations once the
+  worker has read them) and closing it. Beside each, the CPU time of the app's UI thread from the
+  key to the terminal going quiet (``/proc/<pid>/task/<pid>/schedstat``: what the app computed,
+  less dependent on a loaded machine), and the same cursor keys on a bare Textual DataTable of
+  200 x 12 cells measured the same way (the floor any Textual app has here).
+
+What is not included: the terminal emulator's own drawing of the bytes. Keys are sent 50-150 ms
+apart, so some land while the app's once-a-second rescan runs (as they would for a user).
+Pilot's ``press`` is not used as a clock: it waits for idleness in 20 ms sleeps (at least two per
+key), so it gave 63 ms per cursor key on the bare DataTable that this script times at ~9 ms.
 
 Targets (issue 12): startup under 2 s, a key press under 100 ms. Printed, never asserted.
 
@@ -18,20 +28,27 @@ Targets (issue 12): startup under 2 s, a key press under 100 ms. Printed, never 
 
 from __future__ import annotations
 
-import asyncio
+import fcntl
 import json
 import os
+import pty
+import select
+import signal
 import statistics
-import subprocess
+import struct
 import sys
 import tempfile
+import termios
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rbsl_lab.algos.config import resolve_config
 
 N_RUNS = 200
 STATES = ("done", "done", "done", "cancelled", "interrupted", "failed")
+SIZE = (120, 40)  # columns, lines
+KEYS = {"down": b"\x1b[B", "up": b"\x1b[A", "enter": b"\r", "escape": b"\x1b", "backspace": b"\x7f"}
 
 
 def write_runs(root: Path, n: int = N_RUNS) -> None:
@@ -65,109 +82,263 @@ def write_runs(root: Path, n: int = N_RUNS) -> None:
             (run / "summary.json").write_text(json.dumps(summary))
 
 
-CHILD = """
-import asyncio, sys, time
-from pathlib import Path
-from rbsl_lab.tui.app import RbslApp
+@dataclass
+class Terminal:
+    """A process in a pseudo-terminal: write keys, wait for the screen text they should bring."""
 
-async def main():
-    app = RbslApp(Path(sys.argv[1]), refresh_interval=1.0, limit=2)
-    async with app.run_test(size=(120, 40)) as pilot:
-        while app.screen.query("#runs").first().row_count < int(sys.argv[2]):
-            await asyncio.sleep(0.005)
-        print("ready", flush=True)
-asyncio.run(main())
+    argv: list[str]
+    pid: int = 0
+    fd: int = -1
+    spawned: float = 0.0
+    log: bytearray = field(default_factory=bytearray)
+
+    def __post_init__(self) -> None:
+        self.spawned = time.perf_counter()
+        self.pid, self.fd = pty.fork()
+        if self.pid == 0:  # the child: the app, on the pty's other end
+            os.environ["TERM"] = "xterm-256color"
+            os.execv(self.argv[0], self.argv)
+        fcntl.ioctl(self.fd, termios.TIOCSWINSZ, struct.pack("HHHH", SIZE[1], SIZE[0], 0, 0))
+
+    def _read(self, timeout: float) -> bytes:
+        if not select.select([self.fd], [], [], max(0.0, timeout))[0]:
+            return b""
+        try:
+            return os.read(self.fd, 1 << 16)
+        except OSError as exc:  # the app exited
+            raise RuntimeError(f"{self.argv}: the app exited; last output {bytes(self.log[-2000:])!r}") from exc
+
+    def wait_for(self, needles: list[bytes], since: float, timeout: float = 20.0) -> list[float]:
+        """Seconds from ``since`` until each needle had arrived (in the output read from then on)."""
+        seen = bytearray()
+        arrived: dict[bytes, float] = {}
+        deadline = time.perf_counter() + timeout
+        while True:
+            now = time.perf_counter()
+            arrived.update({n: now - since for n in needles if n not in arrived and n in seen})
+            if len(arrived) == len(set(needles)):
+                return [arrived[n] for n in needles]
+            if now > deadline:
+                raise TimeoutError(f"{needles} not painted; got {bytes(seen[-1500:])!r}")
+            chunk = self._read(deadline - now)
+            seen += chunk
+            self.log += chunk
+
+    def drain(self, quiet: float = 0.05, limit: float = 1.0) -> None:
+        """Read until nothing arrives for ``quiet`` seconds (at most ``limit``)."""
+        end = time.perf_counter() + limit
+        while time.perf_counter() < end and (chunk := self._read(quiet)):
+            self.log += chunk
+
+    def ui_cpu(self) -> float:
+        """CPU seconds of the app's main (UI) thread so far."""
+        with open(f"/proc/{self.pid}/task/{self.pid}/schedstat") as f:
+            return int(f.read().split()[0]) / 1e9
+
+    def press(self, key: str, needles: list[bytes]) -> tuple[list[float], float]:
+        """Write a key; (seconds until each needle is painted, UI-thread CPU seconds until quiet)."""
+        self.drain(0.0, 0.0)
+        cpu = self.ui_cpu()
+        t = time.perf_counter()
+        os.write(self.fd, KEYS.get(key, key.encode()))
+        latencies = self.wait_for(needles, t)
+        self.drain()
+        return latencies, self.ui_cpu() - cpu
+
+    def close(self) -> None:
+        """Quit with ctrl+q (nothing runs, so no dialog), then make sure the process is gone."""
+        os.write(self.fd, b"\x11")
+        try:
+            self.drain(0.2, 3.0)
+        except RuntimeError:
+            pass
+        try:
+            os.kill(self.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        os.waitpid(self.pid, 0)
+        os.close(self.fd)
+
+
+def app_argv(root: Path) -> list[str]:
+    return [sys.executable, "-m", "rbsl_lab.cli", "tui", "--root", str(root), "--workers", "2"]
+
+
+BARE = """
+from textual.app import App, ComposeResult
+from textual.widgets import DataTable, Static
+
+class Bare(App[None]):
+    BINDINGS = [("o", "sort"), ("f", "filter")]
+    CSS = "DataTable { height: 1fr; } #line { height: 1; }"
+    ops = 0
+
+    def compose(self) -> ComposeResult:
+        yield DataTable(cursor_type="row")
+        yield Static(id="line")
+
+    def on_mount(self) -> None:
+        table = self.query_one(DataTable)
+        for name in "abcdefghijkl":
+            table.add_column(name, key=name)
+        self.fill(200)
+        self.query_one("#line", Static).update("bare ready")
+
+    def fill(self, n: int) -> None:
+        table = self.query_one(DataTable)
+        table.clear()
+        for i in range(n):
+            table.add_row(f"r{i:03d}", *[f"cell {(i * 37) % 200}"] * 11, key=str(i))
+
+    def done(self, what: str) -> None:
+        self.ops += 1
+        self.query_one("#line", Static).update(f"{what} {self.ops}", layout=False)
+
+    def action_sort(self) -> None:
+        self.query_one(DataTable).sort("abcdefghijkl"[self.ops % 2 + 1], reverse=self.ops % 4 > 1)
+        self.done("sorted")
+
+    def action_filter(self) -> None:
+        self.fill(40 if self.ops % 2 == 0 else 200)
+        self.done("filled")
+
+Bare().run()
 """
 
 
 def startup_seconds(root: Path) -> float:
-    """Wall time from spawning a Python process to the table holding every run."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(root), str(N_RUNS)], stdout=subprocess.PIPE, text=True)
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
-    elapsed = time.perf_counter() - t0
-    proc.wait(timeout=60)
-    assert line.strip() == "ready", line
-    return elapsed
+    """Wall time from spawning ``rbsl-lab tui`` to the terminal showing the full table."""
+    term = Terminal(app_argv(root))
+    try:
+        return term.wait_for([f"{N_RUNS} runs: ".encode()], term.spawned, timeout=60)[0]
+    finally:
+        term.close()
 
 
-async def key_latencies(root: Path) -> dict[str, list[float]]:
-    """Seconds per key press, by kind of key."""
-    from textual.widgets import DataTable
-
-    from rbsl_lab.tui.app import RbslApp
-
-    app = RbslApp(root, refresh_interval=1.0, limit=2)
-    kinds = ("cursor down/up", "filter typing", "sort (o)", "open and close a run")
-    out: dict[str, list[float]] = {k: [] for k in kinds}
-    cpu: dict[str, list[float]] = {k: [] for k in kinds}
-    async with app.run_test(size=(120, 40)) as pilot:
-        while app.screen.query_one("#runs", DataTable).row_count < N_RUNS:
-            await asyncio.sleep(0.01)
-        await app.workers.wait_for_complete()
-        await pilot.pause(0.5)
-
-        async def timed(kind: str, *keys: str) -> None:
-            for key in keys:
-                t, c = time.perf_counter(), time.process_time()
-                await pilot.press(key)
-                out[kind].append(time.perf_counter() - t)
-                cpu[kind].append(time.process_time() - c)
-
-        await timed("cursor down/up", *(["down"] * 40 + ["up"] * 20))
-        await timed("sort (o)", *(["o"] * 12))
-        await pilot.press("slash")
-        await timed("filter typing", *"rbsl push", *(["backspace"] * 9))
-        await pilot.press("enter")
-        for _ in range(5):
-            await timed("open and close a run", "enter", "escape")
-    return {**out, **{f"{k} (CPU time)": v for k, v in cpu.items()}}
+def cell(text: str) -> bytes:
+    """A table cell's text as painted (padded by a space each side)."""
+    return f" {text} ".encode()
 
 
-async def baseline_latencies() -> list[float]:
-    """The same cursor keys on a bare Textual DataTable of 200 x 12 cells: what the machine gives any app."""
-    from textual.app import App, ComposeResult
-    from textual.widgets import DataTable
+def key_latencies(root: Path) -> dict[str, list[tuple[float, float]]]:
+    """(latency, UI CPU) per key press, by kind of key, in one app."""
+    from rbsl_lab.tui.model import SORT_KEYS, RunScanner, filter_rows
+    from rbsl_lab.tui.screens.runs import COLUMNS, columns_for
 
-    class Bare(App[None]):
-        def compose(self) -> ComposeResult:
-            yield DataTable()
+    rows = RunScanner(root).scan()
+    out: dict[str, list[tuple[float, float]]] = {}
+    term = Terminal(app_argv(root))
+    gaps = iter([0.05 + 0.1 * ((i * 7) % 11) / 10 for i in range(10_000)])
 
-        def on_mount(self) -> None:
-            table = self.query_one(DataTable)
-            table.add_columns(*"abcdefghijkl")
-            for i in range(N_RUNS):
-                table.add_row(*[f"cell {i}"] * 12)
+    def press(kind: str, key: str, needles: list[bytes]) -> list[float]:
+        time.sleep(next(gaps))
+        latencies, cpu = term.press(key, needles)
+        out.setdefault(kind, []).append((max(latencies), cpu))
+        return latencies
 
-    out = []
-    async with Bare().run_test(size=(120, 40)) as pilot:
-        await pilot.pause(0.5)
+    try:
+        term.wait_for([f"{N_RUNS} runs: ".encode()], term.spawned, timeout=60)
+        time.sleep(2.0)  # the warm-up import of the config rules is done
+        term.drain()
+        shown = sorted(rows, key=SORT_KEYS["id"])
+        cursor = 0
         for key in ["down"] * 40 + ["up"] * 20:
-            t = time.perf_counter()
-            await pilot.press(key)
-            out.append(time.perf_counter() - t)
+            cursor += 1 if key == "down" else -1
+            row = shown[cursor]
+            press("cursor down/up", key, [cell(row.key), str(row.path).encode()])
+        title = f"   {row.algo} · {row.task} · {row.mix} · seed {row.seed}".encode()
+        for _ in range(5):
+            time.sleep(next(gaps))
+            (head, evals), cpu = term.press("enter", [title, cell("2500")])
+            out.setdefault("open a run: its title", []).append((head, cpu))
+            out.setdefault("open a run: its evaluations", []).append((evals, cpu))
+            press("close it (escape)", "escape", [f"{N_RUNS} runs: ".encode()])
+        columns = columns_for(SIZE[0])
+        for i in range(1, 13):
+            name = columns[i % len(columns)]
+            press("sort (o)", "o", [f"{COLUMNS[name]} ▲".encode()])
+        term.press("/", [])
+        term.drain(0.3, 2.0)
+        typed, last_count = "", len(rows)
+        for key in [*"rbsl push", *(["backspace"] * 9)]:
+            typed = typed[:-1] if key == "backspace" else typed + key
+            # the input's text (an empty input shows its placeholder, the cursor on its first cell)
+            needles = [b"m" + typed.encode() + b"\x1b["] if typed else [b" filter by words"]
+            count = len(filter_rows(rows, text=typed))
+            if count != last_count:
+                needles.append(f"{N_RUNS} runs ({count} shown)".encode() if count != len(rows) else b"200 runs: ")
+                last_count = count
+            press("filter typing", key, needles)
+    finally:
+        term.close()
+    return out
+
+
+def bare_latencies() -> dict[str, list[tuple[float, float]]]:
+    """A bare Textual DataTable of 200 x 12 cells, in a terminal: the floor of what the app does.
+
+    Cursor keys (the highlighted row repainted), a sort of all rows (every visible cell
+    re-rendered), and a filter's work: clearing the table and adding 40 or 200 rows back.
+    """
+    term = Terminal([sys.executable, "-c", BARE])
+    out: dict[str, list[tuple[float, float]]] = {}
+    gaps = iter([0.05 + 0.1 * ((i * 7) % 11) / 10 for i in range(10_000)])
+
+    def press(kind: str, key: str, needles: list[bytes]) -> None:
+        time.sleep(next(gaps))
+        latencies, cpu = term.press(key, needles)
+        out.setdefault(kind, []).append((max(latencies), cpu))
+
+    try:
+        term.wait_for([b"bare ready"], term.spawned, timeout=60)
+        time.sleep(1.0)
+        term.drain()
+        cursor = 0
+        for key in ["down"] * 40 + ["up"] * 20:
+            cursor += 1 if key == "down" else -1
+            press("bare DataTable: cursor", key, [cell(f"r{cursor:03d}")])
+        ops = 0
+        for _ in range(12):
+            ops += 1
+            press("bare DataTable: sort", "o", [f"sorted {ops}".encode()])
+        for _ in range(12):
+            ops += 1
+            press("bare DataTable: clear, add 40/200", "f", [f"filled {ops}".encode()])
+    finally:
+        term.close()
     return out
 
 
 def main() -> None:
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp) / "runs"
         write_runs(root)
         os.sync()
         startups = [startup_seconds(root) for _ in range(3)]
-        print(f"{N_RUNS} run directories; startup (process spawn to a full table, 120x40, headless):")
-        print(f"  median {statistics.median(startups):.2f} s  (runs: {', '.join(f'{s:.2f}' for s in startups)})"
-              f"  target < 2 s")  # fmt: skip
-        lat = asyncio.run(key_latencies(root))
-        base = statistics.median(asyncio.run(baseline_latencies()))
-        print("key press, sent to handled and refreshed (ms):  median    max   presses  median / bare DataTable")
-        for kind, values in lat.items():
-            ms = [v * 1000 for v in values]
-            med = statistics.median(ms)
-            print(f"  {kind:<28} {med:>12.1f} {max(ms):>6.1f} {len(ms):>9}  {med / (base * 1000):>10.2f}")
-        print(f"  {'bare DataTable, cursor':<28} {base * 1000:>12.1f}  (the same keys on a plain 200-row table)")
-        print(f"  target < 100 ms per key; load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        print(f"{N_RUNS} run directories, a {SIZE[0]}x{SIZE[1]} pseudo-terminal, the real driver:")
+        print(f"startup, process spawn to the full table painted: median {statistics.median(startups):.2f} s"
+              f"  (runs: {', '.join(f'{s:.2f}' for s in startups)})  target < 2 s")  # fmt: skip
+        lat = key_latencies(root)
+        bare = bare_latencies()
+    bare_ms = statistics.median(v[0] for v in bare["bare DataTable: cursor"]) * 1000
+    print("key press, key bytes written to its change painted (ms):")
+    print(f"  {'':<34} {'median':>7} {'p90':>7} {'max':>7} {'n':>4}  {'UI CPU':>7}  {'/ bare cursor':>6}")
+
+    def line(name: str, values: list[tuple[float, float]]) -> None:
+        ms = sorted(v[0] * 1000 for v in values)
+        cpu = statistics.median(v[1] for v in values) * 1000
+        p90 = ms[min(len(ms) - 1, round(0.9 * (len(ms) - 1)))]
+        med = statistics.median(ms)
+        print(f"  {name:<34} {med:>7.1f} {p90:>7.1f} {ms[-1]:>7.1f} {len(ms):>4}  {cpu:>7.1f}  {med / bare_ms:>6.2f}")
+
+    for kind, values in lat.items():
+        line(kind, values)
+    for kind, values in bare.items():
+        line(kind, values)
+    print("  UI CPU: median CPU ms of the app's UI thread from the key to the terminal going quiet;")
+    print("  'open a run: its evaluations': enter to the evaluations table filled by the load worker.")
+    print(f"  target < 100 ms per key; load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from textual.pilot import Pilot
-from textual.widgets import DataTable, Input, Label, Select, Static
+from textual.widgets import Button, DataTable, Input, Label, Select, Static
 from textual.worker import WorkerCancelled
 from tui_fixtures import make_datasets, make_gallery, make_run
 
@@ -154,6 +154,33 @@ async def test_filter_and_sort(tmp_path: Path) -> None:
         await pilot.press("o")  # next column: cost
         assert screen.sort_key == "cost"
         assert table_keys(app)[0] == "rbsl_reach_0.1-0.9_s1"  # the lowest cost return, 3.0
+
+
+async def test_sort_arrow_and_info_line_follow_the_keys(tmp_path: Path) -> None:
+    for algo in ("gcsl", "rbsl", "wgcsl"):  # ids start with the algorithm: sorting by algo keeps the order
+        make_run(tmp_path, algo, 0)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        table = app.screen.query_one("#runs", DataTable)
+        info = app.screen.query_one("#info", Static)
+
+        def header() -> str:
+            return table.render_line(0).text
+
+        assert "id ▲" in header() and "algo ▲" not in header()
+        assert str(info.render()).startswith(str(tmp_path / "gcsl_reach_0.1-0.9_s0"))
+        await pilot.press("down")  # the info line names the newly highlighted run
+        assert str(info.render()).startswith(str(tmp_path / "rbsl_reach_0.1-0.9_s0"))
+        order = table_keys(app)
+        await pilot.press("o")  # by algo: the same order, a new arrow, not cropped by the narrow column
+        await pilot.pause()
+        assert table_keys(app) == order
+        assert "algo ▲" in header() and "id ▲" not in header()
+        await pilot.press("O")
+        await pilot.pause()
+        assert "algo ▼" in header() and table_keys(app) == order[::-1]
+        assert str(info.render()).startswith(str(tmp_path / "rbsl_reach_0.1-0.9_s0"))  # the cursor kept its run
 
 
 async def test_bad_form_input_gives_inline_messages_and_launches_nothing(tmp_path: Path) -> None:
@@ -361,6 +388,8 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
             "the cost limit l must be in [0, 50] violations per episode, got -1.0"
         )
         app.screen.query_one("#limit", Input).value = "0.5"
+        go = app.screen.query_one("#go", Button)  # a button ignores clicks while it shows the last one
+        await wait_until(pilot, lambda: not go.has_class("-active"), timeout=30)
         await pilot.click("#go")
         await wait_until(pilot, lambda: app.screen is screen, timeout=30)  # the dialog closes (slow under load)
         await wait_until(pilot, lambda: "final (cycle 6)" in str(screen.query_one("#results", Static).render()))

@@ -12,6 +12,7 @@ from textual.containers import Horizontal
 from textual.events import Resize
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Input, Select, Static
+from textual.widgets.data_table import ColumnKey
 
 from ..model import SORT_KEYS, RunRow, filter_rows, format_elapsed
 from .compact import apply_compact
@@ -98,6 +99,7 @@ class RunsScreen(Screen[None]):
         self._shown: list[RunRow] = []
         self._counts_line: tuple[str, int] | None = None
         self._cell_cache: dict[tuple[RunRow, tuple[str, ...]], list[Any]] = {}
+        self._info_text: Text | None = None
 
     @property
     def rbsl(self) -> RbslApp:
@@ -122,7 +124,11 @@ class RunsScreen(Screen[None]):
         """Columns for the current width, then the rows the app has."""
         apply_compact(self, self.app.size.height)
         self._set_columns(self.app.size.width)
-        self.query_one(DataTable).focus()
+        table = self.query_one(DataTable)
+        table.focus()
+        # the info line follows the cursor in the same frame as the highlight (a RowHighlighted
+        # handler would repaint it a frame later, after the message went through the queues)
+        self.watch(table, "cursor_coordinate", self._update_info, init=False)
         self.runs_updated(self.rbsl.rows)
 
     def _set_columns(self, width: int) -> None:
@@ -225,21 +231,19 @@ class RunsScreen(Screen[None]):
         self._update_info()
 
     def _update_info(self) -> None:
+        """The line about the highlighted run; repainted only when it changes, never re-laid out."""
         row = self.current()
-        info = self.query_one("#info", Static)
-        if row is None:
-            info.update("")
-            return
-        text = Text(str(row.path), style="dim")
-        if row.error:
-            text.append("  " + row.error, style=STATE_STYLES.get(row.state, "red"))
-        elif row.eval_label != "-":
-            text.append(f"  latest evaluation: {row.eval_label}")
-        info.update(text)
-
-    @on(DataTable.RowHighlighted)
-    def _highlighted(self) -> None:
-        self._update_info()
+        text = Text()
+        if row is not None:
+            text = Text(str(row.path), style="dim")
+            if row.error:
+                text.append("  " + row.error, style=STATE_STYLES.get(row.state, "red"))
+            elif row.eval_label != "-":
+                text.append(f"  latest evaluation: {row.eval_label}")
+        if text != self._info_text:
+            self._info_text = text
+            # one line of fixed height (runs.tcss): a new text never changes the layout
+            self.query_one("#info", Static).update(text, layout=False)
 
     @on(DataTable.RowSelected)
     def _selected(self) -> None:
@@ -266,8 +270,14 @@ class RunsScreen(Screen[None]):
     def _resort(self) -> None:
         table = self.query_one(DataTable)
         for key in self.columns:
-            table.columns[key].label = self._header_label(key)  # type: ignore[index]
-        table.refresh()
+            column = table.columns[ColumnKey(key)]
+            column.label = self._header_label(key)
+            # a column as narrow as its header would crop the arrow: widen it (it stays that wide)
+            column.content_width = max(column.content_width, column.label.cell_len)
+        table._require_update_dimensions = True  # the scroll width follows the widened column
+        # the table caches rendered lines, header included; an unchanged row order (sorting by
+        # algo keeps the id order) would otherwise leave the old arrow on screen
+        table.notify_style_update()
         self.runs_updated(self.rbsl.rows)
 
     def action_sort_next(self) -> None:
