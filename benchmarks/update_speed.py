@@ -81,7 +81,7 @@ def synthetic_push(n: int = 400, seed: int = 0) -> Any:
     )
 
 
-def measure_cell(algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> dict[str, Any]:
+def measure_cell(algo: str, size: str, threads: int, switches: dict[str, Any], seconds: float) -> dict[str, Any]:
     """Updates/s of ``algo`` at ``size`` (in this process: call it from a fresh one)."""
     import torch
 

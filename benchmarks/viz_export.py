@@ -20,11 +20,11 @@ from pathlib import Path
 from rbsl_lab.data.catalog import shipped_datasets_dir
 from rbsl_lab.envs import TASKS
 from rbsl_lab.viz.animation import animate
-from rbsl_lab.viz.episodes import dataset_episodes, run_episodes
+from rbsl_lab.viz.episodes import Episode, dataset_episodes, run_episodes
 from rbsl_lab.viz.export import page
 
 
-def export_seconds(episodes: list) -> tuple[float, int]:
+def export_seconds(episodes: list[Episode]) -> tuple[float, int]:
     t0 = time.perf_counter()
     html = page(animate(episodes))
     return time.perf_counter() - t0, len(html.encode("utf-8"))

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -19,13 +20,13 @@ from rbsl_lab.runs import read_metrics
 from rbsl_lab.train import resume, train
 
 
-def cli(*args: str, **kw: object) -> subprocess.Popen[str]:
+def cli(*args: str, **kw: Any) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "rbsl_lab.cli", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        **kw,  # type: ignore[call-overload]
+        **kw,
     )
 
 

@@ -85,7 +85,8 @@ def test_critic_value_on_shared_features_equals_forward(one_torch_thread: None) 
 def test_speed_switch_same_seed_same_metrics_and_resume(
     algo: str, switch: str, data_dir: Path, tmp_path: Path, one_torch_thread: None
 ) -> None:
-    cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke", **{switch: True})
+    overrides: dict[str, Any] = {switch: True}
+    cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke", **overrides)
     train(cfg, tmp_path / "a", data_dir)
     train(cfg, tmp_path / "b", data_dir)
     a = (tmp_path / "a" / "metrics.jsonl").read_text()

@@ -122,6 +122,7 @@ def test_reswitch_reproduces_the_stored_decisions(shipped: tuple[object, object,
     cfg, _, episodes = shipped
     for ep in episodes:
         again = reswitch(ep, cfg.q_c_limit)  # type: ignore[attr-defined, arg-type]
+        assert again.recovery is not None
         assert np.array_equal(again.recovery, ep.recovery)  # type: ignore[attr-defined]
     assert recovery_share(episodes, np.inf) == 0.0  # type: ignore[arg-type]
     assert recovery_share(episodes, -np.inf) == 1.0  # type: ignore[arg-type]
@@ -209,7 +210,7 @@ def test_recovery_views_on_the_shipped_agent(shipped: tuple[object, object, list
     cfg, agent, _ = shipped
     batch = recovery_batch(agent, 32)
     assert float(batch.c.max()) <= 1.0 and batch.o.shape[0] == 32
-    vals = action_values(agent, batch)  # type: ignore[arg-type]
+    vals = action_values(agent, batch)
     assert list(vals) == list(SOURCES)
     with torch.no_grad():
         direct = agent.recovery.q_r(batch.o, batch.g, batch.u).double().numpy()  # type: ignore[attr-defined]

@@ -68,7 +68,8 @@ def near(img: np.ndarray, px: tuple[int, int], radius: int = 6) -> np.ndarray:
 
 
 def amber(p: np.ndarray) -> np.ndarray:
-    return (p[:, 0] > 150) & (p[:, 0] - p[:, 2] > 90) & (p[:, 1] > p[:, 2] + 30) & (p[:, 0] > p[:, 1])
+    mask: np.ndarray = (p[:, 0] > 150) & (p[:, 0] - p[:, 2] > 90) & (p[:, 1] > p[:, 2] + 30) & (p[:, 0] > p[:, 1])
+    return mask
 
 
 def red(p: np.ndarray) -> np.ndarray:

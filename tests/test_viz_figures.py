@@ -110,10 +110,11 @@ def _agent(algo: str, task: str, one_thread: Any = None) -> tuple[Any, Any]:
     cfg = resolve_config(algo, task, "0.5-0.5", 0, "smoke")
     ds = load_training_data(cfg)
     run = build(cfg, ds)
+    recovery = run.recovery_sampler
     for _ in range(3):
         run.agent.train_cycle(
             lambda: run.goal_sampler.sample(run.rng, 64),
-            (lambda: run.recovery_sampler.sample(run.rng, 64)) if run.recovery_sampler else None,
+            (lambda: recovery.sample(run.rng, 64)) if recovery is not None else None,
         )
     return run, ds
 

@@ -243,12 +243,13 @@ def test_render_command_runs_as_a_process(run_dir: Path, tmp_path: Path) -> None
 def test_gif_has_one_frame_per_step_at_the_env_dt(run_dir: Path) -> None:
     from io import BytesIO
 
-    from PIL import Image
+    from PIL import GifImagePlugin, Image
 
     from rbsl_lab.viz.frames import gif_bytes
 
     eps = run_episodes(run_dir, "final", [0])
     img = Image.open(BytesIO(gif_bytes(eps, size=96)))
+    assert isinstance(img, GifImagePlugin.GifImageFile)
     assert img.n_frames == 51
     durations = []
     for i in range(img.n_frames):
