@@ -323,9 +323,10 @@ def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> I
     """Own ``run_dir`` for the block: claim its state file, beat, and record how the block ended.
 
     In the main thread, SIGTERM raises :class:`RunCancelled` in the block for its duration (the
-    run ends ``cancelled``, resumable from its last checkpoint); the previous handler comes back
-    afterwards. ``KeyboardInterrupt`` ends it ``interrupted``, any other exception ``failed``
-    with the exception's one-line text; both are re-raised.
+    run ends ``cancelled``, resumable from its last checkpoint, also when code on the way turned
+    that exception into another one); the previous handler comes back afterwards.
+    ``KeyboardInterrupt`` ends it ``interrupted``, any other exception ``failed`` with the
+    exception's one-line text; both are re-raised.
 
     Args:
         run_dir: The run directory (must exist).
@@ -374,6 +375,11 @@ def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> I
         owner.end("interrupted", error_line(exc) if str(exc) else "interrupted")
         raise
     except BaseException as exc:
+        if owner.cancel_requested:
+            # SIGTERM's exception came out as another one: raised inside an extension module's
+            # import (mujoco's reads "ImportError: initialization failed") or wrapped by C code
+            owner.end("cancelled", "cancelled (SIGTERM)")
+            raise RunCancelled("cancelled by SIGTERM") from exc
         owner.end("failed", error_line(exc))
         raise
     else:

@@ -173,3 +173,21 @@ def test_sigterm_cancels_cleanly_and_the_run_resumes(tmp_path: Path) -> None:
     assert read_state(run_dir).state == "done"
     finals = [m for m in read_metrics(run_dir) if m["kind"] == "final"]
     assert len(finals) == 1 and finals[0]["cycle"] == 300
+
+
+def test_a_sigterm_turned_into_another_error_still_ends_cancelled(tmp_path: Path) -> None:
+    import signal
+
+    run_dir = tmp_path / "r"
+    run_dir.mkdir()
+    with pytest.raises(run_state.RunCancelled), own_run(run_dir, 10, "train"):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler raises in here
+        except run_state.RunCancelled as exc:  # as an extension module's import turns it into its own error
+            raise ImportError("initialization failed") from exc
+    st = read_state(run_dir)
+    assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
+    with pytest.raises(ValueError, match="boom"), own_run(run_dir, 10, "resume"):  # without SIGTERM: failed
+        raise ValueError("boom")
+    assert (read_state(run_dir).state, read_state(run_dir).error) == ("failed", "ValueError: boom")

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import csv
 import io
 import json
 import subprocess
+import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -22,6 +25,7 @@ from rbsl_lab.results import aggregate, collect
 from rbsl_lab.run_state import process_start_time, read_state
 from rbsl_lab.train import train
 from rbsl_lab.tui.app import RbslApp
+from rbsl_lab.tui.launcher import Launcher
 from rbsl_lab.tui.screens.datasets import DatasetsScreen
 from rbsl_lab.tui.screens.detail import DetailScreen
 from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
@@ -30,6 +34,7 @@ from rbsl_lab.tui.screens.new_run import NewRunScreen
 from rbsl_lab.tui.screens.runs import RunsScreen
 from rbsl_lab.tui.screens.summary import SummaryScreen
 from rbsl_lab.tui.summary_table import summary_rows, to_csv, to_markdown
+from rbsl_lab.tui.widgets.chart import LineChart
 
 pytestmark = pytest.mark.asyncio
 SIZE = (120, 40)
@@ -49,7 +54,8 @@ async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: floa
     deadline = time.monotonic() + timeout
     while not cond():
         app = pilot.app
-        assert time.monotonic() < deadline, f"timed out: {[n.message for n in app._notifications]} {app.rows}"
+        rows = app.rows if isinstance(app, RbslApp) else None
+        assert time.monotonic() < deadline, f"timed out: {[n.message for n in app._notifications]} {rows}"
         await asyncio.sleep(0.05)
         await pilot.pause()
 
@@ -338,17 +344,16 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         await pilot.press("m", "x")
         assert (tmp_path / "table_final.md").read_text() == to_markdown(summary_rows(tmp_path), "final")
         exported = list(csv.DictReader(io.StringIO((tmp_path / "table_final.csv").read_text())))
-        assert [(r["algo"], float(r["success_mean"])) for r in exported] == [
-            ("rbsl", pytest.approx(rb.success_mean)), ("wgcsl", pytest.approx(wg.success_mean))
-        ]  # fmt: skip
+        assert [r["algo"] for r in exported] == ["rbsl", "wgcsl"]
+        assert [float(r["success_mean"]) for r in exported] == pytest.approx([rb.success_mean, wg.success_mean])
         assert (tmp_path / "table_final.csv").read_text() == to_csv(summary_rows(tmp_path), "final")
         await pilot.press("b")
         await settle(pilot)
         assert "best periodic evaluation" in str(screen.query_one("#which", Static).render())
         (bad / "summary.json").unlink()
-        best = aggregate(collect(tmp_path), "best")
+        best_cells = aggregate(collect(tmp_path), "best")
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
-        assert rows[0][5].startswith(f"{best[0].success_mean:.3f}")
+        assert rows[0][5].startswith(f"{best_cells[0].success_mean:.3f}")
 
 
 async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_thread: None) -> None:
@@ -364,12 +369,12 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
         from rbsl_lab.results import learning_curve
 
         curve = learning_curve(tmp_path / "r")
-        shares = screen.query_one("#shares")
-        costs = screen.query_one("#costs")
-        assert [s.name for s in shares.series] == ["success", "progress", "pi_r share"]  # type: ignore[attr-defined]
-        assert costs.series[0].xs == tuple(float(p["cycle"]) for p in curve)  # type: ignore[attr-defined]
-        assert costs.series[0].ys == tuple(p["eval/cost_return"] for p in curve)  # type: ignore[attr-defined]
-        assert costs.hlines[0].y == cfg.cost_limit  # type: ignore[attr-defined]
+        shares = screen.query_one("#shares", LineChart)
+        costs = screen.query_one("#costs", LineChart)
+        assert [s.name for s in shares.series] == ["success", "progress", "pi_r share"]
+        assert costs.series[0].xs == tuple(float(p["cycle"]) for p in curve)
+        assert costs.series[0].ys == tuple(p["eval/cost_return"] for p in curve)
+        assert costs.hlines[0].y == cfg.cost_limit
         assert screen.query_one("#evals", DataTable).row_count == len(curve) == 3
         await pilot.press("2")
         cfg_table = screen.query_one("#cfg", DataTable)
@@ -403,7 +408,8 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
         last = str(screen.query_one("#results", Static).render()).splitlines()[-1]
         from rbsl_lab.cli import build_parser
 
-        has_render = "render" in build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+        commands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+        has_render = "render" in commands.choices
         if has_render:
             assert last.startswith("3-D rollout written:") and (tmp_path / "r" / "renders" / "final.html").exists()
         else:
@@ -438,6 +444,55 @@ async def test_quit_with_runs_active_asks_keep_or_stop(tmp_path: Path) -> None:
         for s in sleepers:
             s.kill()
             s.wait()
+
+
+async def test_stop_on_quit_waits_for_a_starting_run_so_it_ends_cancelled(tmp_path: Path) -> None:
+    slow = tmp_path / "slow-python"  # a run that takes 1.5 s to start importing (as under load)
+    slow.write_text(f'#!/bin/sh\nsleep 1.5\nexec "{sys.executable}" "$@"\n')
+    slow.chmod(0o755)
+    root = tmp_path / "runs"
+    app = RbslApp(root, refresh_interval=0.1, limit=2)
+    app.launcher.python = str(slow)
+    run_dir = root / "gcsl_reach_0.5-0.5_s0"
+    argv = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--seed", "0", "--preset", "smoke"]
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        app.launcher.submit(run_dir, [*argv, "--set", "cycles=100000", "--out", str(run_dir)], "train")
+        app.launcher.submit(root / "queued", [*argv, "--out", str(root / "queued")], "train")
+        app.launcher.limit = 1
+        app.refresh_runs()
+        await wait_until(pilot, lambda: len(app.launcher.active()) == 1)
+        await wait_until(pilot, lambda: states(app).get("gcsl_reach_0.5-0.5_s0") == "running")
+        assert not (run_dir / "status.json").exists()  # still starting: nothing on disk yet
+        assert [r.starting for r in app.rows if r.path == run_dir] == [True]
+        await pilot.press("ctrl+q")
+        await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+        await pilot.press("s")
+        await wait_until(pilot, lambda: app.return_code is not None, timeout=120)
+    job = app.launcher.jobs[0]
+    assert job.proc is not None and job.proc.wait(timeout=60) == 143  # it took the directory, then SIGTERM
+    st = read_state(run_dir)
+    assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
+    assert (run_dir / "config.json").exists()  # resumable
+    assert [j.run_dir for j in app.launcher.jobs] == [run_dir]  # the queued one was dropped, never started
+    assert not (root / "queued").exists()
+
+
+async def test_a_run_that_never_takes_its_directory_is_stopped_after_the_wait(tmp_path: Path) -> None:
+    never = tmp_path / "never-python"  # starts, never claims a run directory
+    never.write_text("#!/bin/sh\nexec sleep 60\n")
+    never.chmod(0o755)
+    launcher = Launcher(tmp_path, 2)
+    launcher.python = str(never)
+    jobs = [launcher.submit(tmp_path / name, ["train"], "train") for name in ("a", "b")]
+    assert launcher.pump() == jobs
+    t0 = time.monotonic()
+    assert launcher.stop_when_owned(jobs[:1], timeout=0.5) == jobs[:1]
+    assert time.monotonic() - t0 >= 0.5
+    give_up = threading.Event()
+    give_up.set()  # ctrl+q a second time: no waiting
+    assert launcher.stop_when_owned(jobs[1:], timeout=60, give_up=give_up) == jobs[1:]
+    assert [j.proc.wait(timeout=10) for j in jobs if j.proc is not None] == [-15, -15]
 
 
 async def test_datasets_screen_lists_cards(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -7,8 +7,8 @@ that starts runs as subprocesses, and a timer that refreshes everything; each sc
 
 from __future__ import annotations
 
-import os
 import signal
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -93,6 +93,8 @@ class RbslApp(App[None]):
 
     CSS_PATH = "app.tcss"
     TITLE = "rbsl-lab"
+    #: Seconds that quitting with "stop" waits for a just-started run to take its run directory.
+    CLAIM_WAIT = 60.0
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("ctrl+q", "quit", "Quit", priority=True),
         Binding("f1", "help", "Help"),
@@ -115,6 +117,8 @@ class RbslApp(App[None]):
         self.rows: list[RunRow] = []
         self.scans = 0
         self.sub_title = str(root)
+        #: Set while quitting waits for starting runs to take their directories (ctrl+q again: stop now).
+        self.stopping: threading.Event | None = None
 
     def on_mount(self) -> None:
         """Show the runs, then keep them fresh."""
@@ -194,6 +198,9 @@ class RbslApp(App[None]):
 
     async def action_quit(self) -> None:
         """Quit; with runs active, first ask whether to keep them running or stop them."""
+        if self.stopping is not None:  # ctrl+q again while waiting for starting runs: stop them now
+            self.stopping.set()
+            return
         active, queued = self.active_runs(), self.launcher.queued()
         if not active and not queued:
             self.exit()
@@ -202,18 +209,40 @@ class RbslApp(App[None]):
         def decided(choice: str | None) -> None:
             if choice == "stop":
                 self.launcher.jobs = [j for j in self.launcher.jobs if j.proc is not None]
-                for r in active:
-                    try:
-                        cancel_run(r.path)
-                    except RunLockedError:
-                        job = self.launcher.job_for(r.path)
-                        if job is not None and job.proc is not None and job.state == "active":
-                            os.killpg(job.proc.pid, signal.SIGTERM)
-                self.exit()
+                self.stopping = threading.Event()
+                self._stop_and_exit(active, self.stopping)
             elif choice == "keep":
                 self.exit()
 
         self.push_screen(QuitScreen(len(active), len(queued)), decided)
+
+    @work(thread=True, exclusive=True, group="quit", exit_on_error=False)
+    def _stop_and_exit(self, active: list[RunRow], give_up: threading.Event) -> None:
+        """SIGTERM every active run (each records ``cancelled``), then quit.
+
+        A run the app has just started may still be importing, with no state file yet: it is
+        given time to take its directory first, so that it too ends ``cancelled``, resumable.
+        """
+        starting = []
+        for r in active:
+            job = self.launcher.job_for(r.path)
+            if job is not None and job.state == "active" and not job.owns_run():
+                starting.append(job)
+                continue
+            try:
+                cancel_run(r.path)
+            except RunLockedError:
+                pass  # it ended meanwhile
+        if starting:
+            n = len(starting)
+            self.call_from_thread(
+                self.notify,
+                f"waiting for {n} starting run{'s' * (n != 1)} to take {'their' if n != 1 else 'its'} directory, "
+                "then stopping (ctrl+q: stop now, leaving nothing on disk)",
+                timeout=self.CLAIM_WAIT,
+            )
+            self.launcher.stop_when_owned(starting, self.CLAIM_WAIT, give_up)
+        self.call_from_thread(self.exit)
 
     def action_help(self) -> None:
         """Show the keys and what the states mean."""

@@ -10,11 +10,15 @@ app's memory**: quitting the app drops them (it says so first), nothing about th
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from rbsl_lab.run_state import RunLockedError, cancel_run, read_state
 
 from .model import APP_DIR
 
@@ -47,6 +51,19 @@ class Job:
         if self.proc is None:
             return "queued"
         return "active" if self.proc.poll() is None else "exited"
+
+    def owns_run(self) -> bool:
+        """Whether its process has taken its run directory, so SIGTERM ends the run ``cancelled``.
+
+        A fresh run counts once its ``config.json`` is written too (the first thing it does under
+        its SIGTERM handler); until then a SIGTERM would leave an empty or config-less directory.
+        """
+        if self.proc is None:
+            return False
+        st = read_state(self.run_dir)
+        if st.state != "running" or st.pid != self.proc.pid:
+            return False
+        return self.kind != "train" or (self.run_dir / "config.json").exists()
 
     def error_line(self) -> str | None:
         """The last line of the log of a process that exited with an error (``None`` otherwise)."""
@@ -84,6 +101,8 @@ class Launcher:
         self.limit = limit or default_limit()
         self.data_dir = data_dir
         self.jobs: list[Job] = []
+        #: The interpreter that runs ``-m rbsl_lab.cli`` (tests put a slow-starting one here).
+        self.python = sys.executable
 
     def submit(self, run_dir: Path, argv: list[str], kind: str) -> Job:
         """Queue a run (started by the next :meth:`pump` with a free slot)."""
@@ -139,13 +158,44 @@ class Launcher:
             log.write(f"$ rbsl-lab {' '.join(job.argv)}\n".encode())
             log.flush()
             job.proc = subprocess.Popen(
-                [sys.executable, "-m", "rbsl_lab.cli", *job.argv],
+                [self.python, "-m", "rbsl_lab.cli", *job.argv],
                 stdin=subprocess.DEVNULL,
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,
                 env=env,
             )
+
+    def stop_when_owned(
+        self, jobs: list[Job], timeout: float, give_up: threading.Event | None = None, poll: float = 0.05
+    ) -> list[Job]:
+        """Stop just-started jobs properly: SIGTERM each once it owns its run directory.
+
+        A process still importing has not written its state file; a SIGTERM then would kill it
+        with nothing recorded. So each one is waited for (it then ends ``cancelled``, resumable);
+        one that has not taken its directory after ``timeout`` seconds, or when ``give_up`` is
+        set, gets SIGTERM to its process group as it is.
+
+        Returns:
+            The jobs stopped before they owned their run (they leave no state behind).
+        """
+        deadline = time.monotonic() + timeout
+        pending = [j for j in jobs if j.state == "active"]
+        while pending and time.monotonic() < deadline and not (give_up is not None and give_up.is_set()):
+            for job in list(pending):
+                if job.state != "active":
+                    pending.remove(job)  # it exited by itself (an error: its log says why)
+                elif job.owns_run():
+                    try:
+                        cancel_run(job.run_dir)
+                    except RunLockedError:
+                        continue  # it ended meanwhile: the next look sees it exited
+                    pending.remove(job)
+            time.sleep(poll)
+        for job in pending:
+            if job.proc is not None and job.state == "active":
+                os.killpg(job.proc.pid, signal.SIGTERM)
+        return pending
 
     def drop_queued(self, run_dir: Path) -> bool:
         """Remove ``run_dir``'s queued job; whether there was one."""
