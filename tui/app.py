@@ -238,7 +238,7 @@ class RbslApp(App[None]):
             self.call_from_thread(
                 self.notify,
                 f"waiting for {n} starting run{'s' * (n != 1)} to take {'their' if n != 1 else 'its'} directory, "
-                "then stopping (ctrl+q: stop now, leaving nothing on disk)",
+                "then stopping (ctrl+q: stop now; it then records nothing)",
                 timeout=self.CLAIM_WAIT,
             )
             self.launcher.stop_when_owned(starting, self.CLAIM_WAIT, give_up)
