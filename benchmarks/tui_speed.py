@@ -13,8 +13,9 @@ real Linux driver, as a user runs it; no Pilot, no headless mode) and measures:
   typing a filter, changing the sort, opening a run (its title, then its evaluations once the
   worker has read them) and closing it. Beside each, the CPU time of the app's UI thread from the
   key to the terminal going quiet (``/proc/<pid>/task/<pid>/schedstat``: what the app computed,
-  less dependent on a loaded machine), and the same cursor keys on a bare Textual DataTable of
-  200 x 12 cells measured the same way (the floor any Textual app has here).
+  less dependent on a loaded machine); beside them a bare Textual DataTable of 200 x 12 cells
+  measured the same way: cursor keys, a sort, a clear and refill with 40 or 200 rows (the floors
+  any Textual app has here for a cursor move, a re-sort and a filter that changes the rows).
 
 What is not included: the terminal emulator's own drawing of the bytes. Keys are sent 50-150 ms
 apart, so some land while the app's once-a-second rescan runs (as they would for a user).
