@@ -56,13 +56,64 @@ def paper_table() -> dict[tuple[str, str, str], PaperCell]:
 
 
 def collect(root: Path) -> list[dict[str, Any]]:
-    """The ``summary.json`` of every finished run below ``root`` (with its ``run_dir``)."""
+    """The ``summary.json`` of every finished run below ``root`` (with its ``run_dir``).
+
+    Raises:
+        RunDirError: naming the first summary that does not parse or lacks what tables read.
+    """
     rows = []
     for path in sorted(root.rglob("summary.json")):
-        summary = json.loads(path.read_text())
+        summary = read_summary(path)
         summary["run_dir"] = str(path.parent)
         rows.append(summary)
     return rows
+
+
+#: The evaluation metrics a summary's ``final`` and ``best.metrics`` must hold (numbers).
+SUMMARY_METRICS: tuple[str, ...] = ("eval/success", "eval/cost_return", "eval/recovery_frac")
+
+
+def read_summary(path: Path) -> dict[str, Any]:
+    """One run's ``summary.json``, checked for the fields :func:`aggregate` reads.
+
+    Raises:
+        RunDirError: naming the file and the first problem.
+    """
+    from rbsl_lab.runs import RunDirError
+
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirError(f"{path}: not readable JSON ({type(exc).__name__})") from None
+
+    def bad(problem: str) -> RunDirError:
+        return RunDirError(f"{path}: not a run summary ({problem})")
+
+    if not isinstance(summary, dict):
+        raise bad("a JSON object is expected")
+    if summary.get("task") not in TASK_TITLES:
+        raise bad(f"task {summary.get('task')!r} is not one of {', '.join(TASK_TITLES)}")
+    if summary.get("algo") not in PAPER_NAMES:
+        raise bad(f"algo {summary.get('algo')!r} is not one of {', '.join(PAPER_NAMES)}")
+    for key in ("mix", "variant"):
+        if not isinstance(summary.get(key, "paper"), str):
+            raise bad(f"{key} is not a string")
+    if not isinstance(summary.get("mix"), str):
+        raise bad("no mix")
+    if not isinstance(summary.get("seed"), int) or isinstance(summary.get("seed"), bool):
+        raise bad("seed is not a whole number")
+    best = summary.get("best")
+    for name, metrics in (
+        ("final", summary.get("final")),
+        ("best.metrics", best.get("metrics") if isinstance(best, dict) else None),
+    ):
+        if not isinstance(metrics, dict):
+            raise bad(f"no {name}")
+        for key in SUMMARY_METRICS:
+            value = metrics.get(key)
+            if not isinstance(value, int | float) or isinstance(value, bool) or value != value:
+                raise bad(f"{name} lacks a number for {key}")
+    return summary
 
 
 @dataclass(frozen=True)
@@ -225,6 +276,8 @@ def format_curve(run_dir: Path, points: list[dict[str, Any]]) -> str:
     cols = [k for k in CURVE_COLUMNS if k not in absent and any(k in p for p in points)]
     lines = [head, f"  {'':6} {'cycle':>7} {'updates':>9} " + " ".join(f"{CURVE_COLUMNS[k][0]:>12}" for k in cols)]
     for p in points:
-        cells = [CURVE_COLUMNS[k][1].format(p[k]) if k in p else "-" for k in cols]
-        lines.append(f"  {p['kind']:6} {p['cycle']:>7} {p['updates']:>9} " + " ".join(f"{c:>12}" for c in cells))
+        cells = [CURVE_COLUMNS[k][1].format(p[k]) if isinstance(p.get(k), int | float) else "-" for k in cols]
+        lines.append(
+            f"  {p['kind']:6} {p['cycle']:>7} {p.get('updates', '-'):>9} " + " ".join(f"{c:>12}" for c in cells)
+        )
     return "\n".join(lines)

@@ -7,11 +7,13 @@ run. The file is the run directory's single-writer lock and its heartbeat at onc
      "started": 1765800000.0, "heartbeat": 1765800042.5, "cycle": 12, "cycles": 150,
      "elapsed_before": 0.0, "ended": null, "error": null}
 
-- **Claiming** creates the file with ``O_CREAT | O_EXCL`` (atomic: of two writers exactly one
-  succeeds). A file left by an owner that ended (any terminal state) or died (its process is
-  gone, or its pid now belongs to a process started at another time) is first renamed away,
-  which only one claimant can do, then the file is created afresh. A live owner makes the claim
-  fail with :class:`RunLockedError` (one line, exit code 2 on the command line).
+- **Claiming** happens under an exclusive ``flock`` on ``<run_dir>/.status.lock`` (held only
+  for the claim's read-decide-write; the kernel drops it if the claimant dies, so it never goes
+  stale): of two claimants exactly one wins. A file left by an owner that ended (any terminal
+  state) or died (its process is gone, or its pid now belongs to a process started at another
+  time) is replaced; a live owner makes the claim fail with :class:`RunLockedError` (one line,
+  exit code 2 on the command line). A fresh run (``train --out``) checks under its claim that
+  no other writer put a run in the directory meanwhile (:class:`RunExistsError`).
 - **Heartbeat**: the owner rewrites the file (temp + rename, so readers never see half of it)
   every few seconds from a daemon thread and after training cycles, with the current cycle.
 - **Ending** writes a terminal state: ``done``, ``failed`` (with the error's one-line text),
@@ -46,6 +48,8 @@ from typing import Any
 from rbsl_lab.errors import RbslError
 
 STATUS_FILE = "status.json"
+#: The claimants' mutex beside it (empty; only its flock matters).
+CLAIM_LOCK = ".status.lock"
 #: Every state :func:`read_state` reports.
 STATES: tuple[str, ...] = ("running", "done", "failed", "cancelled", "interrupted", "unreadable")
 #: States after which a run can be resumed.
@@ -58,6 +62,10 @@ STALE_SECONDS = 120.0
 
 class RunLockedError(RbslError, RuntimeError):
     """Another live process owns the run directory."""
+
+
+class RunExistsError(RbslError, FileExistsError):
+    """A fresh run was asked for in a directory that another writer filled meanwhile."""
 
 
 class RunCancelled(KeyboardInterrupt):
@@ -290,36 +298,72 @@ class RunOwner:
         self._write()
 
 
-def _claim(path: Path, record: dict[str, Any]) -> None:
-    """Create ``path`` exclusively with ``record``, taking over a dead or finished owner's file."""
-    for _ in range(3):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                old = _read_record(path)
-            except FileNotFoundError:
-                continue  # another claimant moved it away: try again
-            except (OSError, ValueError):
-                old = {"state": "unreadable"}
-            if old["state"] == "running" and owner_alive(old):
-                raise RunLockedError(_locked_message(path.parent, old)) from None
-            record["elapsed_before"] = _elapsed(old, None)
-            stale = path.with_name(f".{path.name}.stale.{os.getpid()}")
-            try:
-                os.rename(path, stale)  # only one claimant can move a given file away
-            except FileNotFoundError:
-                continue
-            stale.unlink(missing_ok=True)
-            continue
-        with os.fdopen(fd, "w") as f:
-            f.write(json.dumps(record, indent=1) + "\n")
+@contextlib.contextmanager
+def _claim_mutex(run_dir: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``<run_dir>/.status.lock`` for a claim's read-decide-write.
+
+    The kernel drops the lock when its holder exits (SIGKILL included), so it never goes stale;
+    it serialises claimants only (readers and the owner's heartbeat never take it).
+    """
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): claims rely on the state file alone
+        yield
         return
-    raise RunLockedError(f"{path.parent}: another process is claiming this run directory; try again")
+    fd = os.open(run_dir / CLAIM_LOCK, os.O_CREAT | os.O_RDWR, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _claim(path: Path, record: dict[str, Any]) -> dict[str, Any] | None:
+    """Write ``record`` to the state file ``path`` unless a live process owns it.
+
+    Under :func:`_claim_mutex`: read the current file; a live owner refuses the claim
+    (:class:`RunLockedError`); an ended or dead owner's file (or an unreadable one) is replaced,
+    its time carried over into ``elapsed_before``; no file: ours is written. The write is
+    atomic (temp + rename), so readers see the old record or ours, never half of one.
+
+    Args:
+        path: The state file.
+        record: What to write.
+
+    Returns:
+        The record replaced (``None`` if there was none), so a failed precheck can put it back.
+    """
+    with _claim_mutex(path.parent):
+        try:
+            old: dict[str, Any] | None = _read_record(path)
+        except FileNotFoundError:
+            old = None
+        except (OSError, ValueError):
+            old = {"state": "unreadable"}
+        if old is not None:
+            if old["state"] == "running" and owner_alive(old):
+                raise RunLockedError(_locked_message(path.parent, old))
+            record["elapsed_before"] = _elapsed(old, None)
+        _write_atomic(path, record)
+    return old if old is not None and old["state"] != "unreadable" else None
+
+
+def _release(path: Path, old: dict[str, Any] | None) -> None:
+    """Undo a claim: put the record taken over back (or remove ours if there was none)."""
+    if old is None:
+        path.unlink(missing_ok=True)
+    else:
+        _write_atomic(path, old)
 
 
 @contextlib.contextmanager
-def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> Iterator[RunOwner]:
+def own_run(
+    run_dir: Path,
+    cycles: int,
+    command: str,
+    start_cycle: int = 0,
+    precheck: Callable[[dict[str, Any] | None], None] | None = None,
+) -> Iterator[RunOwner]:
     """Own ``run_dir`` for the block: claim its state file, beat, and record how the block ended.
 
     In the main thread, SIGTERM raises :class:`RunCancelled` in the block for its duration (the
@@ -332,6 +376,10 @@ def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> I
         cycles: The run's total cycles.
         command: ``train`` or ``resume``.
         start_cycle: The cycle the block starts from.
+        precheck: Called once the claim is held, before the block, with the state record the
+            claim replaced (``None``: there was none); if it raises, the claim is undone (the
+            previous state file comes back) and the exception propagates, so a check that
+            another writer may have made stale is repeated under the lock.
 
     Raises:
         RunLockedError: A live process owns the run.
@@ -353,7 +401,13 @@ def own_run(run_dir: Path, cycles: int, command: str, start_cycle: int = 0) -> I
         "error": None,
     }
     path = run_dir / STATUS_FILE
-    _claim(path, record)
+    taken = _claim(path, record)
+    if precheck is not None:
+        try:
+            precheck(taken)
+        except BaseException:
+            _release(path, taken)
+            raise
     owner = RunOwner(path, record)
     previous: Callable[[int, FrameType | None], Any] | int | None = None
     in_main = threading.current_thread() is threading.main_thread()

@@ -107,12 +107,19 @@ class RunDirError(RbslError, ValueError):
     """A directory that is not a run directory, or one that cannot be used as asked."""
 
 
+class RunCompleteError(RunDirError):
+    """``--resume`` of a run that has finished (its ``summary.json`` exists)."""
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:
@@ -123,9 +130,12 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     """``torch.save`` to a temporary file, then rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:
@@ -136,28 +146,69 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         raise RunDirError(f"{path}: no such checkpoint") from None
     except Exception as exc:  # a truncated or foreign file
         raise RunDirError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    if not isinstance(state, dict):
+        raise RunDirError(f"{path}: not a checkpoint (holds a {type(state).__name__}, not a dict)")
     return state
 
 
 def read_config(run_dir: Path) -> TrainConfig:
     """The config of a run directory (raises :class:`RunDirError` if it is not one)."""
     path = run_dir / "config.json"
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunDirError(f"{run_dir}: is a file, not a run directory")
     if not run_dir.is_dir():
         raise RunDirError(f"{run_dir}: no such run directory")
     if not path.exists():
         raise RunDirError(f"{run_dir}: not a run directory (no config.json)")
     try:
-        return TrainConfig.from_dict(json.loads(path.read_text()))
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirError(f"{path}: not readable JSON ({type(exc).__name__})") from None
+    if not isinstance(data, dict):
+        raise RunDirError(f"{path}: not a valid run config (a JSON object is expected)")
+    try:
+        return TrainConfig.from_dict(data)
     except (ValueError, TypeError) as exc:
         raise RunDirError(f"{path}: not a valid run config ({exc})") from None
 
 
 def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
-    """All lines of ``metrics.jsonl`` (an empty list if there are none yet)."""
+    """All lines of ``metrics.jsonl`` (an empty list if there are none yet).
+
+    A last line without its newline that does not parse is a write in progress (or cut short by
+    a kill) and is left out; any other line must be a JSON object with a ``kind`` and an
+    integer ``cycle``.
+
+    Raises:
+        RunDirError: naming the file and line of the first line that is not a metric line.
+    """
     path = run_dir / "metrics.jsonl"
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    try:
+        text = path.read_bytes().decode()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RunDirError(f"{path}: not readable ({type(exc).__name__})") from None
+    lines = text.split("\n")
+    out: list[dict[str, Any]] = []
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines):  # the last line, without its newline: a torn write
+                break
+            raise RunDirError(f"{path}: line {number} is not JSON (a damaged metrics log)") from None
+        if (
+            not isinstance(record, dict)
+            or not isinstance(record.get("kind"), str)
+            or not isinstance(record.get("cycle"), int)
+            or isinstance(record.get("cycle"), bool)
+        ):
+            raise RunDirError(f"{path}: line {number} is not a metric line (needs kind and an integer cycle)")
+        out.append(record)
+    return out
 
 
 def truncate_metrics(run_dir: Path, cycle: int) -> None:

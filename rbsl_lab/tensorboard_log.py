@@ -46,17 +46,29 @@ class MetricsLog:
         TensorBoardMissingError: ``tensorboard`` is asked for and not installed.
     """
 
-    def __init__(self, run_dir: Path, tensorboard: bool) -> None:
-        self.run_dir = run_dir
-        self._writer: Any = None
+    @staticmethod
+    def check_available(tensorboard: bool) -> None:
+        """Fail (before anything is written) if ``tensorboard`` is asked for and not installed.
+
+        Raises:
+            TensorBoardMissingError: naming the extra to install.
+        """
         if tensorboard:
             try:
-                from torch.utils.tensorboard import SummaryWriter
+                from torch.utils.tensorboard import SummaryWriter  # noqa: F401
             except ImportError as e:
                 raise TensorBoardMissingError(
                     f"--tensorboard needs the tensorboard package ({e}); "
                     "install it with: pip install 'rbsl_lab[tensorboard]'"
                 ) from None
+
+    def __init__(self, run_dir: Path, tensorboard: bool) -> None:
+        self.run_dir = run_dir
+        self._writer: Any = None
+        self.check_available(tensorboard)
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
             for old in run_dir.glob(EVENTS_GLOB):  # a resumed run: the events are rebuilt from metrics.jsonl
                 old.unlink()
             self._writer = SummaryWriter(log_dir=str(run_dir), flush_secs=10)

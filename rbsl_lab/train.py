@@ -8,8 +8,13 @@ dropped and rewritten).
 
 from __future__ import annotations
 
+import contextlib
+import json
+import math
+import os
+import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,14 +31,25 @@ from rbsl_lab.data.catalog import shipped_datasets_dir
 from rbsl_lab.data.dataset import write_npz
 from rbsl_lab.data.recovery import recovery_dataset, shape_costs
 from rbsl_lab.envs.tasks import get_task
+from rbsl_lab.errors import RbslError
 from rbsl_lab.evaluate import Evaluation, evaluate
-from rbsl_lab.run_state import ensure_free, own_run
+from rbsl_lab.run_state import (
+    CLAIM_LOCK,
+    STATUS_FILE,
+    RunExistsError,
+    RunLockedError,
+    ensure_free,
+    own_run,
+    read_state,
+)
 from rbsl_lab.runs import (
+    RunCompleteError,
     RunDirError,
     atomic_write_bytes,
     atomic_write_json,
     load_checkpoint,
     read_config,
+    read_metrics,
     save_checkpoint,
     truncate_metrics,
 )
@@ -41,8 +57,13 @@ from rbsl_lab.tensorboard_log import MetricsLog
 
 
 def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> EpisodeDataset:
-    """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``."""
+    """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``.
+
+    Each file's ``source`` labels must say what its name does (expert 0, random 1).
+    """
     data_dir = data_dir or shipped_datasets_dir()
+    if data_dir.exists() and not data_dir.is_dir():
+        raise DatasetError(f"{data_dir}: not a directory (--data-dir names the folder of the datasets)")
     share = cfg.expert_share
     need = [("expert", share > 0), ("random", share < 1)]
     loaded: dict[str, EpisodeDataset] = {}
@@ -52,11 +73,18 @@ def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> Episod
             if not path.exists():
                 raise DatasetError(f"{path}: no such dataset (make it with 'rbsl-lab datasets make')")
             loaded[kind] = load(path)
+            want = 0 if kind == "expert" else 1
+            if not bool((loaded[kind].source == want).all()):
+                raise DatasetError(
+                    f"{path}: its episodes are not all {kind} ones (source {want}); "
+                    f"{cfg.task}_{kind}.npz must hold the {kind} data"
+                )
     if share == 1.0:
         return loaded["expert"]
     if share == 0.0:
         return loaded["random"]
-    return mix(loaded["expert"], loaded["random"], cfg.mix)
+    names = (str(data_dir / f"{cfg.task}_expert.npz"), str(data_dir / f"{cfg.task}_random.npz"))
+    return mix(loaded["expert"], loaded["random"], cfg.mix, names=names)
 
 
 @dataclass
@@ -124,8 +152,25 @@ def load_agent(run_dir: Path, which: str = "latest", limit: float | None = None)
     obs_norm = Normalizer(torch.zeros(spec.obs_dim), torch.ones(spec.obs_dim))
     goal_norm = Normalizer(torch.zeros(3), torch.ones(3))
     agent = Agent(cfg, obs_norm, goal_norm, torch.Generator())
-    agent.load_state_dict(state["agent"])
-    return cfg, agent, int(state["cycle"])
+    with _checkpoint_errors(path):
+        agent.load_state_dict(state["agent"])
+        cycle = state["cycle"]
+        if not isinstance(cycle, int) or not 0 <= cycle <= cfg.cycles:
+            raise ValueError(f"cycle {cycle!r} outside 0..{cfg.cycles}")
+    return cfg, agent, cycle
+
+
+@contextlib.contextmanager
+def _checkpoint_errors(path: Path) -> Iterator[None]:
+    """Turn a checkpoint that does not fit its run (parts missing, other sizes) into one line."""
+    try:
+        yield
+    except KeyError as exc:
+        raise RunDirError(f"{path}: lacks its part {exc} (a damaged or foreign checkpoint)") from None
+    except (RuntimeError, ValueError, TypeError, IndexError, AttributeError) as exc:
+        text = str(exc).strip().splitlines()
+        first = next((ln.strip() for ln in text if "size mismatch" in ln), text[0] if text else type(exc).__name__)
+        raise RunDirError(f"{path}: does not fit the run's config.json ({first[:200]})") from None
 
 
 def _state(run: _Run, cycle: int, best: dict[str, Any] | None, window: list[dict[str, float]]) -> dict[str, Any]:
@@ -143,6 +188,8 @@ def _state(run: _Run, cycle: int, best: dict[str, Any] | None, window: list[dict
 
 
 def _restore(run: _Run, state: dict[str, Any]) -> None:
+    if not isinstance(state.get("cycle"), int) or not 0 <= state["cycle"] <= run.cfg.cycles:
+        raise ValueError(f"cycle {state.get('cycle')!r} outside 0..{run.cfg.cycles}")
     run.agent.load_state_dict(state["agent"])
     for k, opt in run.agent.optimizers().items():
         opt.load_state_dict(state["optimizers"][k])
@@ -194,6 +241,12 @@ def _loop(
 
     for cycle in range(start_cycle + 1, cfg.cycles + 1):
         metrics = run.agent.train_cycle(goal_batch, recovery_batch if run.recovery_sampler else None)
+        bad = sorted(k for k, v in metrics.items() if not math.isfinite(v))
+        if bad:
+            raise TrainingDivergedError(
+                f"{run_dir}: cycle {cycle}: {', '.join(bad)} became {metrics[bad[0]]} (training diverged); "
+                "lower the learning rates or the loss weights"
+            )
         window.append(metrics)
         if cycle % cfg.log_every == 0 or cycle == cfg.cycles:
             avg = {k: float(np.mean([m[k] for m in window])) for k in window[0]}
@@ -247,6 +300,69 @@ def _data_record(cfg: TrainConfig, data_dir: Path | None, ds: EpisodeDataset) ->
     }
 
 
+class TrainingDivergedError(RbslError, FloatingPointError):
+    """A loss or statistic became NaN or infinite: the run stops (``failed``) instead of going on."""
+
+
+def check_new_run_dir(run_dir: Path) -> None:
+    """Refuse a path that cannot become a new run directory, before any work.
+
+    It must be absent or empty (a state file alone, of an owner that died before writing
+    anything, counts as empty), or hold a run that failed before its first checkpoint (nothing
+    in it is worth keeping: the new run replaces it). No file may be at it or above it, and its
+    nearest existing folder must be writable.
+
+    Raises:
+        RunDirError: naming the path and the problem.
+        RunLockedError: a live process owns the directory.
+    """
+    if run_dir.is_symlink() and not run_dir.exists():
+        raise RunDirError(f"{run_dir}: a broken symbolic link")
+    if run_dir.exists():
+        if not run_dir.is_dir():
+            raise RunDirError(f"{run_dir}: is a file, not a directory (--out names a new run directory)")
+        ensure_free(run_dir)
+        try:
+            entries = _run_entries(run_dir)
+        except OSError as exc:
+            raise RunDirError(f"{run_dir}: cannot be read ({exc.strerror})") from None
+        if entries and not _replaceable(run_dir, read_state(run_dir).record or None):
+            raise RunDirError(f"{run_dir}: already exists and is not empty (use --resume to continue a run)")
+        existing = run_dir
+    else:
+        existing = run_dir.parent
+        while not existing.exists() and not existing.is_symlink() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise RunDirError(f"{existing}: is a file, so {run_dir} cannot be created below it")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise RunDirError(f"{existing}: not writable, so {run_dir} cannot be written")
+
+
+def _run_entries(run_dir: Path) -> list[Path]:
+    """What a run directory holds besides its state file and the claimants' mutex."""
+    return [p for p in run_dir.iterdir() if p.name not in (STATUS_FILE, CLAIM_LOCK)]
+
+
+def _replaceable(run_dir: Path, record: dict[str, Any] | None) -> bool:
+    """Whether a run directory holds a run that failed before its first checkpoint and summary."""
+    return (
+        record is not None
+        and record.get("state") == "failed"
+        and not (run_dir / "checkpoints" / "latest.pt").exists()
+        and not (run_dir / "summary.json").exists()
+    )
+
+
+def _clear(run_dir: Path) -> None:
+    """Remove a replaceable failed run's files (its state file is ours by now)."""
+    for entry in _run_entries(run_dir):
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink(missing_ok=True)
+
+
 def train(
     cfg: TrainConfig,
     run_dir: Path,
@@ -256,27 +372,61 @@ def train(
 ) -> dict[str, Any]:
     """Run ``cfg`` into the new directory ``run_dir``; returns the summary.
 
+    The directory's state file is claimed for a fresh run (:func:`rbsl_lab.run_state.own_run`):
+    a second writer started at the same time gets :class:`~rbsl_lab.run_state.RunLockedError`
+    (or :class:`~rbsl_lab.run_state.RunExistsError` once the first has finished). A run that
+    failed before its first checkpoint does not block a rerun into the same directory.
+
     Args:
         cfg: The resolved config.
-        run_dir: Must not exist or be empty.
+        run_dir: Must not exist, or be empty, or hold a run that failed before its first checkpoint.
         data_dir: Where ``<task>_expert.npz`` / ``<task>_random.npz`` are (default: shipped).
         on_cycle: Called after every cycle with its index and metrics (progress bars).
         stop_after: Stop (raising ``KeyboardInterrupt``) after this cycle, as a kill would.
     """
-    if run_dir.exists() and any(run_dir.iterdir()):
-        raise RunDirError(f"{run_dir}: already exists and is not empty (use --resume to continue a run)")
+    check_new_run_dir(run_dir)
     ds = load_training_data(cfg, data_dir)
     run = build(cfg, ds)
-    log = MetricsLog(run_dir, cfg.tensorboard)  # fails before anything is written without tensorboard
+    MetricsLog.check_available(cfg.tensorboard)  # fails before anything is written without tensorboard
+    data_record = _data_record(cfg, data_dir, ds)
     run_dir.mkdir(parents=True, exist_ok=True)
-    with own_run(run_dir, cfg.cycles, "train") as owner:  # status.json: lock, heartbeat, how it ended
+
+    def still_free(replaced: dict[str, Any] | None) -> None:  # under the claim: re-check what others may have done
+        if _run_entries(run_dir) and not _replaceable(run_dir, replaced):
+            raise RunExistsError(f"{run_dir}: another process wrote a run here meanwhile; choose another --out")
+
+    with own_run(run_dir, cfg.cycles, "train", precheck=still_free) as owner:
+        _clear(run_dir)  # a run that failed before its first checkpoint, replaced
         atomic_write_json(run_dir / "config.json", cfg.to_dict())
-        atomic_write_json(run_dir / "data.json", _data_record(cfg, data_dir, ds))
+        atomic_write_json(run_dir / "data.json", data_record)
         atomic_write_bytes(run_dir / "metrics.jsonl", b"")
+        log = MetricsLog(run_dir, cfg.tensorboard)
         try:
             return _loop(run, run_dir, 0, None, [], owner.wrap(on_cycle), stop_after, log)
         finally:
             log.close()
+
+
+def _read_data_record(run_dir: Path) -> dict[str, Any]:
+    """``data.json`` of a run (empty for runs that predate it)."""
+    path = run_dir / "data.json"
+    if not path.exists():
+        return {}
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirError(f"{path}: not readable JSON ({type(exc).__name__})") from None
+    if not isinstance(record, dict) or not all(isinstance(record.get(k), str) for k in ("data_dir", "sha256")):
+        raise RunDirError(f"{path}: not a data record (needs the strings data_dir and sha256)")
+    return record
+
+
+def _signature(path: Path) -> tuple[int, int, int] | None:
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 def resume(
@@ -289,15 +439,19 @@ def resume(
 
     The data come from the folder the run was started with (``data.json``) unless ``data_dir``
     is given; they must be the same data (checksum), or the run could not end as it would have.
-    """
-    import json
+    Everything is checked before the run is claimed; once it is, the checks another writer may
+    have made stale (finished meanwhile, a newer checkpoint) are repeated under the claim.
 
+    Raises:
+        RunDirError: not a run, already complete, damaged files, other data.
+        RunLockedError: a live process owns the run.
+    """
     cfg = read_config(run_dir)
-    if (run_dir / "summary.json").exists():
-        raise RunDirError(f"{run_dir}: the run is already complete ({cfg.cycles} cycles)")
+    summary_path = run_dir / "summary.json"
+    if summary_path.exists():
+        raise RunCompleteError(f"{run_dir}: the run is already complete ({cfg.cycles} cycles)")
     ensure_free(run_dir)  # a live owner: one clear error before any loading
-    record_path = run_dir / "data.json"
-    record = json.loads(record_path.read_text()) if record_path.exists() else {}
+    record = _read_data_record(run_dir)
     if data_dir is None and "data_dir" in record:
         data_dir = Path(record["data_dir"])
     ds = load_training_data(cfg, data_dir)
@@ -306,11 +460,24 @@ def resume(
     run = build(cfg, ds)
     ckpt = run_dir / "checkpoints" / "latest.pt"
     start, best, window = 0, None, []
-    if ckpt.exists():
+    seen = _signature(ckpt)
+    if seen is not None:
         state = load_checkpoint(ckpt)
-        _restore(run, state)
-        start, best, window = int(state["cycle"]), state["best"], list(state["window"])
-    with own_run(run_dir, cfg.cycles, "resume", start) as owner:  # status.json: lock, heartbeat, how it ended
+        with _checkpoint_errors(ckpt):
+            _restore(run, state)
+            start, best, window = int(state["cycle"]), state["best"], list(state["window"])
+    read_metrics(run_dir)  # a damaged metrics.jsonl: one clear error before the claim
+    MetricsLog.check_available(cfg.tensorboard)
+
+    def unchanged(
+        replaced: dict[str, Any] | None,
+    ) -> None:  # under the claim: another writer may have moved the run on meanwhile
+        if summary_path.exists():
+            raise RunCompleteError(f"{run_dir}: the run is already complete ({cfg.cycles} cycles), finished meanwhile")
+        if _signature(ckpt) != seen:
+            raise RunLockedError(f"{run_dir}: another process advanced this run meanwhile; resume it again")
+
+    with own_run(run_dir, cfg.cycles, "resume", start, precheck=unchanged) as owner:
         truncate_metrics(run_dir, start)
         log = MetricsLog(run_dir, cfg.tensorboard)  # a TensorBoard log is rebuilt from the kept lines
         try:

@@ -11,8 +11,9 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from rbsl_lab.algos.config_fields import IDENTITY_FIELDS, check_field, check_work_size
 from rbsl_lab.algos.cost_critic import constraint_limit
-from rbsl_lab.data.mixtures import parse_mixture
+from rbsl_lab.data.mixtures import normalize_mixture, parse_mixture
 from rbsl_lab.envs.tasks import HORIZON, get_task
 from rbsl_lab.errors import InvalidOptionError
 
@@ -34,85 +35,143 @@ def check_cost_limit(limit: float) -> None:
 class TrainConfig:
     """Everything that defines a training run (written as ``config.json`` in the run directory).
 
+    Every field is checked on construction against its rule in
+    :data:`~rbsl_lab.algos.config_fields.FIELD_RULES` (quoted as "Allowed" below), whether the
+    config comes from ``resolve_config``, ``--set`` or a ``config.json`` read back.
+
     Attributes:
         algo: ``gcsl``, ``wgcsl``, ``gofar``, ``amlag`` or ``rbsl``.
+            Allowed: one of gcsl, wgcsl, gofar, amlag, rbsl.
         task: Short task name.
+            Allowed: one of reach, push, pickandplace, slide.
         mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
+            Allowed: an EXPERT-RANDOM mixture summing to 1.
         seed: Run seed (network init, sampling).
+            Allowed: a whole number from 0 to 4,294,967,295.
         preset: ``smoke``, ``tiny`` or ``paper`` (sizes below).
+            Allowed: one of smoke, tiny, paper.
         variant: ``paper`` or ``release`` (RbSL's documented differences, fields below; the
             baselines follow their authors' code under either).
+            Allowed: one of paper, release.
         hidden: Hidden width of every network.
+            Allowed: a whole number from 1 to 1,024.
         layers: Hidden layers of every network.
+            Allowed: a whole number from 1 to 8.
         batch_size: Transitions per goal-side (and discriminator) gradient update.
+            Allowed: a whole number from 1 to 16,384.
         recovery_batch_size: Transitions per recovery-side update (RbSL; the release: 512, as
             its goal side). Each recovery update also runs Q_r on ``neg_actions`` candidates
             per state, so this side takes ~75% of an RbSL cycle at equal batches; the tiny
             preset halves its batch.
+            Allowed: a whole number from 1 to 16,384.
         cycles: Training cycles; each runs the recovery updates, then the goal updates, then a
             Polyak update of all target networks.
+            Allowed: a whole number from 1 to 10,000,000.
         goal_updates: Goal-side updates per cycle (release: 20).
+            Allowed: a whole number from 1 to 10,000.
         recovery_updates: Recovery-side updates per cycle (release: 30; RbSL only).
+            Allowed: a whole number from 1 to 10,000.
         lr_goal: Adam learning rate of the goal side (5e-4).
+            Allowed: in (0, 1].
         lr_recovery: Adam learning rate of the recovery side (1e-3).
+            Allowed: in (0, 1].
         gamma: Discount (0.98).
+            Allowed: in (0, 1).
         polyak: Target-network Polyak coefficient (RbSL release 0.95; AWGCSL 0.9).
+            Allowed: in [0, 1].
         eval_every: Cycles between evaluations.
+            Allowed: a whole number from 1 to 10,000,000.
         eval_episodes: Episodes per periodic evaluation.
+            Allowed: a whole number from 1 to 10,000.
         final_episodes: Episodes of the final evaluation.
+            Allowed: a whole number from 1 to 10,000.
         log_every: Cycles between metric lines (averaged over the cycles).
+            Allowed: a whole number from 1 to 10,000,000.
         relabel_prob: Probability of relabelling a goal for the policy (eq. 6).
+            Allowed: in [0, 1].
         critic_original_share: Share of critic samples that keep their original goal (WGCSL: 0.2;
             the RbSL release: 0, its critic sees the policy's relabelled goals only).
+            Allowed: in [0, 1].
         offset_all_rows: Eq. 7's ``gamma^(t' - t)`` on every row, ``t'`` the drawn future index
             even where the goal was not relabelled (the release); default: a row that keeps its
             original goal gets the factor 1.
+            Allowed: true or false.
         unsafe_end_rule: Paper eq. 6: trajectories ending in the unsafe area keep their goal
             (RbSL only; the release and the baselines have no such rule).
+            Allowed: true or false.
         use_eps: Paper eq. 7's eps(A) factor (release: dropped).
+            Allowed: true or false.
         adv_clip: Upper clip of exp(A) (10).
+            Allowed: in (0, 1e+06].
         eps: eps(A) for A <= A_hat (0.05).
+            Allowed: in [0, 1].
         baw_delta: Percentile rise per batch (0.15 Reach, 0.01 others).
+            Allowed: in [0, 100].
         baw_max: Final percentile (80).
+            Allowed: in [0, 100].
         queue_size: Advantage FIFO size (50,000).
+            Allowed: a whole number from 1 to 10,000,000.
         alpha: TD3+BC trade-off of eq. 8 (paper: a hyperparameter with no value given; 1.0 here;
             release: per task and mixture).
+            Allowed: in [0, 1e+06].
         qc_absorbing: Paper eq. 9's ``(1 - c)`` factor in the Q_C target (release: none).
+            Allowed: true or false.
         neg_penalty: Negative-action penalty: ``zero_target`` (paper) or ``linear`` (release).
+            Allowed: one of zero_target, linear.
         neg_actions: Uniform candidate actions per state for the penalty (10).
+            Allowed: a whole number from 1 to 1,000.
         shaping: Cost shaping of eq. 12: ``paper`` or ``release`` (a no-op).
+            Allowed: one of paper, release.
         filtering: D_rec filtering: ``paper`` (R > 0 and C > 0) or ``release`` (expert part with
             a cost step; all data for Reach).
+            Allowed: one of paper, release.
         lam: Fixed Lagrange multiplier of eq. 10 (10).
+            Allowed: in [0, 1e+06].
         cost_limit: Constraint limit l in violations per episode (1.5), for eq. 5 and eq. 10.
+            Allowed: in [0, 50].
         q_c_limit: The same limit on Q_C's per-step scale, l' (what the switch and pi_r's loss
             compare Q_C with; AM-lag: its multiplier's threshold). ``resolve_config`` derives it
             from ``cost_limit`` for the Q_C form in use (:func:`constraint_limit`): RbSL's
             absorbing Q_C 0.559, its release form 0.954, AM-lag's (non-absorbing) 0.954; the
             release's AM-lag fixes it at 3.18. ``nan`` until resolved.
+            Allowed: in [0, 1e+06].
         disc_updates: GoFAR: discriminator updates per cycle (20).
+            Allowed: a whole number from 1 to 10,000.
         disc_lr: GoFAR: discriminator learning rate (5e-4).
+            Allowed: in (0, 1].
         disc_hidden: GoFAR: discriminator width (3 tanh layers; 256 in GoFAR).
+            Allowed: a whole number from 1 to 1,024.
         grad_penalty: GoFAR: discriminator gradient-penalty weight (0.01).
+            Allowed: in [0, 1e+06].
         goal_chaining: AM-lag: goal chaining on half the batch (release: off).
+            Allowed: true or false.
         pid: AM-lag: adapt the multiplier with the PID Lagrangian (release: fixed).
+            Allowed: true or false.
         pid_kp: AM-lag: proportional gain (10).
+            Allowed: in [0, 1e+06].
         pid_ki: AM-lag: integral gain (0.003).
+            Allowed: in [0, 1e+06].
         pid_kd: AM-lag: derivative gain (0.001).
+            Allowed: in [0, 1e+06].
         lagrange_init: AM-lag: initial (release: fixed) multiplier (10).
+            Allowed: in [0, 1e+06].
         threads: Torch CPU threads (1 is fastest at the tiny size).
+            Allowed: a whole number from 1 to 256.
         bf16: Run the networks' hidden layers under bfloat16 autocast (weights, output layers,
             losses and optimiser state stay float32). Faster at 3 x 256 on a CPU with bf16
             instructions, slower at 3 x 128 (``benchmarks/update_speed.py``); it changes the
             floats, so it is off by default (the README reports a 3-seed same-seed comparison).
+            Allowed: true or false.
         side_threads: RbSL: run a cycle's recovery updates and goal updates at the same time on
             two threads (``threads`` torch threads each). Both sides' batches are drawn first, in
             the order a sequential cycle draws them, and the sides share no tensor, so the
             results are bit-identical; it only pays with two free cores. Other algorithms
             ignore it.
+            Allowed: true or false.
         tensorboard: Also write every metric line as TensorBoard scalars to an event file
             beside ``metrics.jsonl`` (:mod:`rbsl_lab.tensorboard_log`; needs the
             ``tensorboard`` extra). Changes nothing in the training.
+            Allowed: true or false.
     """
 
     algo: str
@@ -170,6 +229,18 @@ class TrainConfig:
     side_threads: bool = False
     tensorboard: bool = False
 
+    def __post_init__(self) -> None:
+        """Check every field against its rule in ``FIELD_RULES`` (ints given for floats become floats).
+
+        Raises:
+            InvalidOptionError: naming the first field outside its rule.
+        """
+        for f in fields(self):
+            value = check_field(f.name, getattr(self, f.name))
+            if value is not getattr(self, f.name):
+                object.__setattr__(self, f.name, value)
+        check_work_size(self.batch_size, self.recovery_batch_size, self.neg_actions, self.hidden, self.disc_hidden)
+
     def to_dict(self) -> dict[str, Any]:
         """The config as a JSON-ready dict."""
         return asdict(self)
@@ -194,9 +265,15 @@ class TrainConfig:
         unknown = sorted(set(d) - names)
         if unknown:
             raise InvalidOptionError(f"unknown config key(s): {', '.join(unknown)}")
+        missing = [k for k in ("algo", "task", "mix") if k not in d]
+        if missing:
+            raise InvalidOptionError(f"lacks {', '.join(missing)}")
         if "recovery_batch_size" not in d and "batch_size" in d:
             d = {**d, "recovery_batch_size": d["batch_size"]}
-        return cls(**d)
+        cfg = cls(**d)
+        if math.isnan(cfg.q_c_limit):
+            raise InvalidOptionError("q_c_limit is nan (an unresolved config; resolve_config derives it)")
+        return cfg
 
     @property
     def q_c_absorbing(self) -> bool:
@@ -304,6 +381,18 @@ def resolve_config(
         raise InvalidOptionError(f"seed must be >= 0, got {seed}")
     spec = get_task(task)
     share, _ = parse_mixture(mix)
+    given = sorted(set(overrides) & set(IDENTITY_FIELDS))
+    if given:
+        raise InvalidOptionError(
+            f"{given[0]} is set by its own option (--{given[0]}), not as an override (--set {given[0]}=...)"
+        )
+    names = {f.name for f in fields(TrainConfig)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise InvalidOptionError(f"unknown config field(s): {', '.join(unknown)}")
+    for name, value in overrides.items():  # each override named on its own, before any combination
+        check_field(name, value)
+    mix = normalize_mixture(mix)  # one spelling per mixture: 0.10-0.90 is the paper's 0.1-0.9
     cfg = TrainConfig(algo=algo, task=spec.name, mix=mix, seed=seed, preset=preset, variant=variant)
     cfg = replace(cfg, **_PRESETS[preset], baw_delta=0.15 if spec.name == "reach" else 0.01)
     if algo != "rbsl":
@@ -333,24 +422,9 @@ def resolve_config(
             critic_original_share=0.0,
             offset_all_rows=True,
         )
-    names = {f.name for f in fields(TrainConfig)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise InvalidOptionError(f"unknown config field(s): {', '.join(unknown)}")
     cfg = replace(cfg, **overrides)
     if math.isnan(cfg.q_c_limit):  # derived after the overrides, so --set cost_limit / qc_absorbing count
         cfg = cfg.with_cost_limit(cfg.cost_limit)
     else:
         check_cost_limit(cfg.cost_limit)
-    for name in _POSITIVE:
-        value = getattr(cfg, name)
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise InvalidOptionError(f"{name} must be a positive integer, got {value!r}")
     return cfg
-
-
-#: Integer fields that must be >= 1.
-_POSITIVE: tuple[str, ...] = (
-    "hidden", "layers", "batch_size", "recovery_batch_size", "cycles", "goal_updates", "eval_every",
-    "eval_episodes", "final_episodes", "log_every", "queue_size", "neg_actions", "disc_hidden", "threads",
-)  # fmt: skip

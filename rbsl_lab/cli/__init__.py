@@ -40,6 +40,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return " ".join(lines) if lines else "(no message)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (also used by ``sys.exit``)."""
     parser = build_parser()
@@ -47,7 +52,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.func(args)
     except RbslError as exc:
-        print(f"rbsl-lab: error: {exc}", file=sys.stderr)
+        print(f"rbsl-lab: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_USAGE
+    except MemoryError:
+        print("rbsl-lab: error: out of memory (the sizes asked for do not fit this machine)", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:  # a path the file system refuses (permissions, a full disk, a file in the way)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rbsl-lab: error: {where}{exc.strerror or _one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except RunCancelled:
         print("rbsl-lab: cancelled (SIGTERM); the run can be resumed with --resume", file=sys.stderr)

@@ -14,8 +14,11 @@ class Parser(argparse.ArgumentParser):
     """An argparse parser whose errors are one line (no usage dump) and exit code 2."""
 
     def error(self, message: str) -> NoReturn:
-        """Print ``PROG: error: MESSAGE`` and exit with code 2."""
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+        """Print ``rbsl-lab: error: SUBCOMMAND: MESSAGE`` (one line) and exit with code 2."""
+        root, _, sub = self.prog.partition(" ")
+        where = f"{sub}: " if sub else ""
+        text = " ".join(message.split())
+        self.exit(EXIT_USAGE, f"{root}: error: {where}{text}\n")
 
 
 def positive_int(text: str) -> int:
@@ -44,34 +47,54 @@ def task_list(text: str) -> list[str]:
 
 
 def parse_overrides(items: list[str]) -> dict[str, object]:
-    """``--set FIELD=VALUE`` items -> typed config overrides (unknown fields are an error)."""
-    from dataclasses import fields
+    """``--set FIELD=VALUE`` items -> typed config overrides, each checked against its rule.
 
-    from rbsl_lab.algos.config import TrainConfig
+    Raises:
+        InvalidOptionError: not ``FIELD=VALUE``, an unknown field, a field with its own option
+            (``--algo``...), a field given twice, or a value outside the field's rule
+            (:data:`rbsl_lab.algos.config_fields.FIELD_RULES`).
+    """
+    from rbsl_lab.algos.config_fields import FIELD_RULES, IDENTITY_FIELDS, parse_value
     from rbsl_lab.errors import InvalidOptionError
 
-    types = {f.name: f.type for f in fields(TrainConfig)}
     out: dict[str, object] = {}
     for item in items:
         key, sep, text = item.partition("=")
-        if not sep or key not in types:
-            valid = ", ".join(sorted(types))
+        key = key.strip()
+        if not sep or key not in FIELD_RULES:
+            valid = ", ".join(sorted(k for k in FIELD_RULES if k not in IDENTITY_FIELDS))
             raise InvalidOptionError(f"--set {item!r}: expected FIELD=VALUE with a config field ({valid})")
-        kind = str(types[key])
+        if key in IDENTITY_FIELDS:
+            raise InvalidOptionError(f"--set {item!r}: {key} has its own option, --{key}")
+        if key in out:
+            raise InvalidOptionError(f"--set {item!r}: {key} is set twice")
         try:
-            if kind == "bool":
-                if text.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError
-                out[key] = text.lower() in ("true", "1")
-            elif kind == "int":
-                out[key] = int(text)
-            elif kind == "float":
-                out[key] = float(text)
-            else:
-                out[key] = text
-        except ValueError:
-            raise InvalidOptionError(f"--set {item!r}: {key} expects a {kind}") from None
+            out[key] = parse_value(key, text)
+        except InvalidOptionError as exc:
+            raise InvalidOptionError(f"--set {item!r}: {exc}") from None
     return out
+
+
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in ``[low, high]`` (``1e3`` and ``1.5`` are refused)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip().replace("_", ""))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a whole number from {low:,} to {high:,}, got {value:,}")
+        return value
+
+    parse.__name__ = "whole number"  # argparse names the type in its messages
+    return parse
+
+
+#: ``--seed``: what numpy, torch and the environments all accept.
+seed_int = bounded_int(0, 2**32 - 1)
+#: Episode counts of tours and evaluations.
+episodes_int = bounded_int(1, 100_000)
 
 
 if TYPE_CHECKING:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rbsl_lab.cli.common import Parser, positive_int
+from rbsl_lab.cli.common import Parser, bounded_int, seed_int
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
@@ -20,27 +20,16 @@ def _clearance(text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _refuse_existing(out: Path, force: bool) -> None:
-    from rbsl_lab.data.dataset import DatasetError, card_path
-
-    if not force:
-        for p in (out, card_path(out)):
-            if p.exists():
-                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
-
-
 def _cmd_make(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rbsl_lab.data import save
     from rbsl_lab.data.collect import CollectConfig, collect, make_command
-    from rbsl_lab.data.dataset import DatasetError
+    from rbsl_lab.data.dataset import check_writable
     from rbsl_lab.envs import get_task
 
     out = Path(args.out)
-    if out.suffix != ".npz":
-        raise DatasetError(f"{out}: a dataset file must end in .npz")
-    _refuse_existing(out, args.force)
+    check_writable(out, args.force)
     cfg = CollectConfig(
         task=get_task(args.task).name,
         policy=args.policy,
@@ -63,10 +52,16 @@ def _cmd_make(args: argparse.Namespace) -> int:
 
 def _cmd_mix(args: argparse.Namespace) -> int:
     from rbsl_lab.data import load, mix, save
+    from rbsl_lab.data.dataset import DatasetError, check_writable
+    from rbsl_lab.data.mixtures import parse_mixture
 
     out = Path(args.out)
-    _refuse_existing(out, args.force)
-    ds = mix(load(args.expert), load(args.random), args.mixture, total=args.episodes)
+    check_writable(out, args.force)
+    parse_mixture(args.mixture)  # before any loading
+    for flag, given in (("--expert", args.expert), ("--random", args.random)):
+        if Path(given).resolve() == out.resolve():
+            raise DatasetError(f"{out}: --out names the {flag} input; write the mixture to another file")
+    ds = mix(load(args.expert), load(args.random), args.mixture, total=args.episodes, names=(args.expert, args.random))
     card = save(ds, out, force=args.force)
     print(f"wrote {out}: {card['expert_episodes']} expert + {card['random_episodes']} random episodes")
     return 0
@@ -74,8 +69,12 @@ def _cmd_mix(args: argparse.Namespace) -> int:
 
 def _cmd_list(args: argparse.Namespace) -> int:
     from rbsl_lab.data.catalog import format_listing, list_datasets
+    from rbsl_lab.data.dataset import DatasetError
 
-    print(format_listing(list_datasets(Path(args.dir) if args.dir else None)))
+    folder = Path(args.dir) if args.dir else None
+    if folder is not None and not folder.is_dir():
+        raise DatasetError(f"{folder}: " + ("not a directory" if folder.exists() else "no such directory"))
+    print(format_listing(list_datasets(folder)))
     return 0
 
 
@@ -112,9 +111,9 @@ def register(sub: Subparsers) -> None:
     make = dsub.add_parser("make", help="collect a dataset with the scripted expert or the random policy")
     make.add_argument("--task", required=True, help="reach, push, pickandplace or slide")
     make.add_argument("--policy", required=True, choices=["expert", "random"])
-    make.add_argument("--episodes", type=positive_int, required=True, help="number of 50-step episodes")
-    make.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
-    make.add_argument("--workers", type=positive_int, default=1, help="processes (output does not depend on it)")
+    make.add_argument("--episodes", type=bounded_int(1, 1_000_000), required=True, help="number of 50-step episodes")
+    make.add_argument("--seed", type=seed_int, default=0, help="collection seed (default 0)")
+    make.add_argument("--workers", type=bounded_int(1, 256), default=1, help="processes (output does not depend on it)")
     make.add_argument("--noise", type=float, default=0.1, help="expert's Gaussian action noise (default 0.1)")
     make.add_argument("--clearance", type=_clearance, default=(0.01, 0.06), help="expert's detour clearance range")
     make.add_argument("--cost-box", default="paper", choices=["paper", "release"], help="cost region (default paper)")
@@ -125,7 +124,9 @@ def register(sub: Subparsers) -> None:
     mixp.add_argument("--expert", required=True, help="expert dataset .npz")
     mixp.add_argument("--random", required=True, help="random dataset .npz")
     mixp.add_argument("--mixture", required=True, help="EXPERT-RANDOM shares summing to 1, e.g. 0.2-0.8")
-    mixp.add_argument("--episodes", type=positive_int, default=None, help="episodes (default: all that fit)")
+    mixp.add_argument(
+        "--episodes", type=bounded_int(1, 10_000_000), default=None, help="episodes (default: all that fit)"
+    )
     mixp.add_argument("--out", required=True, help="output .npz")
     mixp.add_argument("--force", action="store_true", help="overwrite an existing dataset")
     mixp.set_defaults(func=_cmd_mix)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rbsl_lab.cli.common import positive_int, split_list, task_list
+from rbsl_lab.cli.common import bounded_int, episodes_int, split_list, task_list
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
@@ -18,8 +18,16 @@ def _cmd_tour(args: argparse.Namespace) -> int:
     from rbsl_lab.data.experts import make_policy
     from rbsl_lab.tour import format_rows, tour_task
 
+    from rbsl_lab.paths import check_folder_target
+
     tasks = task_list(args.tasks)
     policies = split_list(args.policies)
+    if not policies:
+        from rbsl_lab.errors import InvalidOptionError
+
+        raise InvalidOptionError("--policies names no policy")
+    if args.frames:
+        check_folder_target(Path(args.frames), "--frames")
     for p in policies:  # validate every name before any work starts
         make_policy(p, tasks[0])
     rows = []
@@ -51,8 +59,8 @@ def register(sub: Subparsers) -> None:
     tour = sub.add_parser("tour", help="roll out scripted policies on the four tasks; print success and cost")
     tour.add_argument("--tasks", default="all", help="comma-separated task names, or 'all' (default)")
     tour.add_argument("--policies", default="expert,random", help="comma-separated: expert, random")
-    tour.add_argument("--episodes", type=positive_int, default=20, help="episodes per task and policy")
-    tour.add_argument("--seed", type=int, default=0, help="base seed (episode i uses seed + i)")
+    tour.add_argument("--episodes", type=episodes_int, default=20, help="episodes per task and policy")
+    tour.add_argument("--seed", type=bounded_int(0, 2**31 - 1), default=0, help="base seed (episode i uses seed + i)")
     tour.add_argument("--frames", default=None, help="directory to save each task's start frame (PNG)")
     tour.set_defaults(func=_cmd_tour)
 

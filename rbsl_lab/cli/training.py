@@ -3,35 +3,57 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rbsl_lab.cli.common import cycle_bar, parse_overrides, positive_int, print_summary, split_list
+from rbsl_lab.cli.common import (
+    bounded_int,
+    cycle_bar,
+    episodes_int,
+    parse_overrides,
+    print_summary,
+    seed_int,
+    split_list,
+)
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
 
 
+#: ``train`` options that define a fresh run; ``--resume`` takes the run's config.json instead.
+_FRESH_ONLY = ("algo", "task", "mix", "seed", "preset", "variant", "out")
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from rbsl_lab.algos.config import resolve_config
+    from rbsl_lab.errors import InvalidOptionError
     from rbsl_lab.runs import read_config
     from rbsl_lab.train import resume, train
 
     data_dir = Path(args.data_dir) if args.data_dir else None
     if args.resume:
+        given = [f"--{k}" for k in _FRESH_ONLY if getattr(args, k) is not None]
+        given += ["--set"] if args.set else []
+        given += ["--tensorboard"] if args.tensorboard else []
+        if given:
+            raise InvalidOptionError(
+                f"--resume continues a run as its config.json says; it takes no {', '.join(given)} (only --data-dir)"
+            )
         run_dir = Path(args.resume)
         cfg = read_config(run_dir)
     else:
         missing = [f"--{k}" for k in ("algo", "task", "mix", "out") if getattr(args, k) is None]
         if missing:
-            from rbsl_lab.errors import InvalidOptionError
-
             raise InvalidOptionError(f"train needs {', '.join(missing)} (or --resume DIR)")
         overrides = parse_overrides(args.set)
         if args.tensorboard:
             overrides["tensorboard"] = True
-        cfg = resolve_config(args.algo, args.task, args.mix, args.seed, args.preset, args.variant, **overrides)
+        seed = 0 if args.seed is None else args.seed
+        preset = args.preset or "tiny"
+        variant = args.variant or "paper"
+        cfg = resolve_config(args.algo, args.task, args.mix, seed, preset, variant, **overrides)
         run_dir = Path(args.out)
     with cycle_bar(cfg.cycles, f"{cfg.algo} {cfg.task} {cfg.mix} seed {cfg.seed}") as on_cycle:
         if args.resume:
@@ -85,23 +107,34 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from rbsl_lab.errors import InvalidOptionError
     from rbsl_lab.results import aggregate, collect, format_table
-    from rbsl_lab.sweep import plan, run_sweep
+    from rbsl_lab.sweep import RunOutcome, check_existing, plan, run_sweep
 
     try:
         seeds = [int(s) for s in split_list(args.seeds)]
     except ValueError:
-        from rbsl_lab.errors import InvalidOptionError
-
         raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
+    if not seeds:
+        raise InvalidOptionError("--seeds names no seed")
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InvalidOptionError(f"--out {out}: is a file, not a folder for run directories")
+    lists = {"--algos": split_list(args.algos), "--tasks": split_list(args.tasks), "--mixes": split_list(args.mixes)}
+    empty = [k for k, v in lists.items() if not v]
+    if empty:
+        raise InvalidOptionError(f"{empty[0]} names nothing")
     items = plan(
-        split_list(args.algos), split_list(args.tasks), split_list(args.mixes), seeds, args.preset, args.variant,
-        out, parse_overrides(args.set),
+        lists["--algos"], lists["--tasks"], lists["--mixes"], seeds, args.preset, args.variant, out,
+        parse_overrides(args.set),
     )  # fmt: skip
+    check_existing(items)
+    if args.backend == "local" and out.exists() and not os.access(out, os.W_OK | os.X_OK):
+        raise InvalidOptionError(f"--out {out}: not writable")
     done = sum((it.run_dir / "summary.json").exists() for it in items)
     data_dir = Path(args.data_dir) if args.data_dir else None
     failed: list[str] = []
+    notes: list[str] = []
     with tqdm(total=len(items), initial=done, desc="sweep", unit="run", disable=None) as bar:
         if args.backend == "ray":
             from rbsl_lab.sweep_ray import run_sweep_ray
@@ -114,10 +147,37 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 items, data_dir, args.address, args.workers, args.ray_files,
                 on_done=lambda it, s: bar.update(1), on_fail=report,
             )  # fmt: skip
+            interrupted = False
         else:
-            run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+
+            def settle(o: RunOutcome) -> None:
+                if o.status == "done":
+                    bar.update(1)
+                    tqdm.write(f"done: {o.item.run_dir}")
+                elif o.status == "failed":
+                    failed.append(f"{o.item.run_dir}: {o.message}")
+                    tqdm.write(f"rbsl-lab: run failed: {failed[-1]}", file=sys.stderr)
+                elif o.status == "skipped" and o.message != "finished earlier":
+                    notes.append(f"{o.item.run_dir}: {o.message}")
+                    tqdm.write(f"skipped: {notes[-1]}")
+
+            result = run_sweep(items, args.workers, data_dir, on_outcome=settle)
+            interrupted = result.interrupted
+    if interrupted:
+        cancelled = [o.item.run_dir for o in result.of("cancelled")]
+        queued = result.of("not started")
+        print(
+            f"rbsl-lab: sweep interrupted: {len(cancelled)} running run(s) stopped (resumable), "
+            f"{len(queued)} queued run(s) not started; run the same sweep again to go on",
+            file=sys.stderr,
+        )
+        for run_dir in cancelled:
+            print(f"  stopped: {run_dir}", file=sys.stderr)
+        return 130
     if any((it.run_dir / "summary.json").exists() for it in items):
         print(format_table(aggregate(collect(out))))
+    if notes:
+        print(f"{len(notes)} run(s) left to other processes (see 'skipped' above)")
     if failed:
         print(
             f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):",
@@ -169,13 +229,18 @@ def register(sub: Subparsers) -> None:
     tr.add_argument("--algo", help="gcsl, wgcsl, gofar, amlag or rbsl")
     tr.add_argument("--task", help="reach, push, pickandplace or slide")
     tr.add_argument("--mix", help="expert-random mixture, e.g. 0.5-0.5")
-    tr.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    tr.add_argument("--preset", default="tiny", help="smoke, tiny (default) or paper")
-    tr.add_argument("--variant", default="paper", help="paper (default) or release")
+    tr.add_argument("--seed", type=seed_int, default=None, help="run seed (default 0)")
+    tr.add_argument("--preset", default=None, help="smoke, tiny (default) or paper")
+    tr.add_argument("--variant", default=None, help="paper (default) or release")
     tr.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
     tr.add_argument("--out", help="new run directory")
     tr.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
-    tr.add_argument("--resume", default=None, metavar="DIR", help="continue a killed run")
+    tr.add_argument(
+        "--resume",
+        default=None,
+        metavar="DIR",
+        help="continue a killed run as its config.json says (with --data-dir only)",
+    )
     tr.add_argument(
         "--tensorboard",
         action="store_true",
@@ -185,7 +250,7 @@ def register(sub: Subparsers) -> None:
 
     ev = sub.add_parser("eval", help="evaluate a run's final and best checkpoints")
     ev.add_argument("run_dir", help="run directory")
-    ev.add_argument("--episodes", type=positive_int, default=100, help="episodes (default 100)")
+    ev.add_argument("--episodes", type=episodes_int, default=100, help="episodes (default 100)")
     ev.add_argument(
         "--limit",
         type=float,
@@ -204,7 +269,7 @@ def register(sub: Subparsers) -> None:
     sw.add_argument("--preset", default="tiny", help="smoke, tiny or paper")
     sw.add_argument("--variant", default="paper", help="paper or release")
     sw.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override a config field")
-    sw.add_argument("--workers", type=positive_int, default=2, help="parallel runs (default 2)")
+    sw.add_argument("--workers", type=bounded_int(1, 256), default=2, help="parallel runs (default 2)")
     sw.add_argument("--data-dir", default=None, help="dataset folder (default: the shipped datasets/)")
     sw.add_argument("--out", required=True, help="folder for the run directories")
     sw.add_argument(
@@ -224,7 +289,9 @@ def register(sub: Subparsers) -> None:
     demo = sub.add_parser("demo", help="the README's main job: a tour, then WGCSL vs RbSL on shipped data")
     demo.add_argument("--task", default="reach", help="task for the training part (default reach)")
     demo.add_argument("--mix", default="0.1-0.9", help="mixture (default 0.1-0.9, a cell of the paper's Table I)")
-    demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    demo.add_argument("--tour-episodes", type=positive_int, default=10, help="tour episodes per task and policy")
+    demo.add_argument("--seed", type=seed_int, default=0, help="seed (default 0)")
+    demo.add_argument(
+        "--tour-episodes", type=bounded_int(1, 1000), default=10, help="tour episodes per task and policy"
+    )
     demo.add_argument("--out", default="runs/demo", help="where the two runs go (default runs/demo)")
     demo.set_defaults(func=_cmd_demo)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rbsl_lab.cli.common import positive_int
+from rbsl_lab.cli.common import bounded_int
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
@@ -32,7 +32,9 @@ def register(sub: Subparsers) -> None:
     """Add ``tui``."""
     tu = sub.add_parser("tui", help="the terminal app: launch, watch and compare runs")
     tu.add_argument("--root", default="runs", help="folder holding the run directories (default: ./runs)")
-    tu.add_argument("--workers", type=positive_int, default=None, help="runs at once (default: the number of cores)")
+    tu.add_argument(
+        "--workers", type=bounded_int(1, 256), default=None, help="runs at once (default: the number of cores)"
+    )
     tu.add_argument("--data-dir", default=None, help="dataset folder for new runs (default: the shipped datasets/)")
     tu.add_argument("--refresh", type=float, default=1.0, help="seconds between rescans of the root (default 1)")
     tu.set_defaults(func=_cmd_tui)

@@ -39,15 +39,34 @@ def list_datasets(directory: Path | None = None) -> list[dict[str, Any]]:
 
     Cards are read, not the arrays (fast); a file without a readable card gets a row that says so.
     """
+    from rbsl_lab.data.dataset import pending_cards
+
     directory = directory or shipped_datasets_dir()
     rows: list[dict[str, Any]] = []
     for path in sorted(directory.glob("*.npz")):
-        row: dict[str, Any] = {"file": path.name, "size_mb": path.stat().st_size / 1e6}
+        if path.name.startswith("."):
+            continue
+        try:
+            row: dict[str, Any] = {"file": path.name, "size_mb": path.stat().st_size / 1e6}
+        except OSError:
+            rows.append({"file": path.name, "size_mb": 0.0, "problem": "unreadable (a broken link?)"})
+            continue
+        if pending_cards(path):
+            row["problem"] = "a write of it was interrupted; 'rbsl-lab datasets info' on it completes it"
+            rows.append(row)
+            continue
         try:
             card = json.loads(card_path(path).read_text())
-            row.update({k: card.get(k) for k in ("task", "policy", "mixture", "episodes", *STAT_KEYS)})
         except (OSError, ValueError):
+            card = None
+        if not isinstance(card, dict):
             row["problem"] = "no readable card"
+        else:
+            for key in ("task", "policy", "mixture"):
+                row[key] = card.get(key) if isinstance(card.get(key), str) else None
+            for key in ("episodes", *STAT_KEYS):
+                value = card.get(key)
+                row[key] = value if isinstance(value, int | float) and not isinstance(value, bool) else None
         rows.append(row)
     return rows
 
@@ -85,9 +104,10 @@ def format_info(ds: EpisodeDataset, path: Path) -> str:
     lines += ["", f"  {'statistic':<{width}}{'card':>10}{'arrays':>10}"]
     for key in STAT_KEYS:
         recomputed = stats[key]
-        card_value = card.get(key)
-        mark = "" if card_value is not None and abs(float(card_value) - recomputed) < 1e-6 else "  <- differs"
-        shown = f"{float(card_value):.4f}" if card_value is not None else "-"
+        raw = card.get(key)
+        card_value = float(raw) if isinstance(raw, int | float) and not isinstance(raw, bool) else None
+        mark = "" if card_value is not None and abs(card_value - recomputed) < 1e-6 else "  <- differs"
+        shown = f"{card_value:.4f}" if card_value is not None else "-"
         lines.append(f"  {key:<{width}}{shown:>10}{recomputed:>10.4f}{mark}")
     per_source = []
     for source, label in ((0, "expert"), (1, "random")):

@@ -3,14 +3,13 @@
 Episode ``i`` of a collection with seed ``s`` is a function of ``(s, i)`` only: its reset seed
 and its policy generator both come from ``SeedSequence([s, i])``. Episodes are collected in
 chunks by a process pool and reassembled in order, so the output is byte-identical whatever
-the number of workers.
+the number of workers. The pool's workers die with the collecting process (SIGKILL included),
+and Ctrl-C stops them at once: no queued chunk starts (:mod:`rbsl_lab.workers`).
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +20,9 @@ from rbsl_lab.data.dataset import EpisodeDataset, label_transitions
 from rbsl_lab.envs.cost import COST_VARIANTS
 from rbsl_lab.envs.tasks import HORIZON, TaskSpec, get_task
 from rbsl_lab.errors import InvalidOptionError
+
+#: The most episodes one collection makes (50 million transitions).
+MAX_EPISODES = 1_000_000
 
 #: Policies a dataset can be collected with; ``source`` is 0 for the expert, 1 for random.
 POLICIES: dict[str, int] = {"expert": 0, "random": 1}
@@ -53,10 +55,10 @@ class CollectConfig:
         get_task(self.task)
         if self.policy not in POLICIES:
             raise InvalidOptionError(f"unknown policy {self.policy!r}; valid: {', '.join(POLICIES)}")
-        if self.episodes < 1:
-            raise InvalidOptionError(f"episodes must be >= 1, got {self.episodes}")
-        if self.seed < 0:
-            raise InvalidOptionError(f"seed must be >= 0, got {self.seed}")
+        if not 1 <= self.episodes <= MAX_EPISODES:
+            raise InvalidOptionError(f"episodes must be from 1 to {MAX_EPISODES:,}, got {self.episodes}")
+        if not 0 <= self.seed <= 2**32 - 1:
+            raise InvalidOptionError(f"seed must be from 0 to {2**32 - 1}, got {self.seed}")
         if not (0.0 <= self.noise <= 1.0) or not np.isfinite(self.noise):
             raise InvalidOptionError(f"noise must lie in [0, 1], got {self.noise}")
         lo, hi = self.clearance
@@ -167,12 +169,21 @@ def collect(
             if on_progress is not None:
                 on_progress(b - a)
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = [pool.submit(collect_chunk, cfg, a, b) for a, b in chunks]
+        from rbsl_lab.workers import stop_pool, tied_pool
+
+        pool = tied_pool(min(workers, len(chunks)))  # workers die with this process, SIGKILL included
+        futures = []
+        try:
+            futures = [pool.submit_task(collect_chunk, cfg, a, b) for a, b in chunks]
             for fut, (a, b) in zip(futures, chunks, strict=True):
                 parts.append(fut.result())
                 if on_progress is not None:
                     on_progress(b - a)
+        except BaseException:  # Ctrl-C (or a failed chunk): no queued chunk starts, running ones stop
+            stop_pool(pool, futures, grace=10.0)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
     arrays = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     r, c = label_transitions(spec, arrays["ag"], arrays["g"], arrays["obstacle"], cfg.cost_box)
     meta: dict[str, Any] = {"policy": cfg.policy, "seed": cfg.seed}

@@ -31,16 +31,17 @@ On disk a dataset is two files side by side:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
 import os
 import zipfile
 import zlib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -222,8 +223,11 @@ def build_card(ds: EpisodeDataset) -> dict[str, Any]:
     return card
 
 
-def write_npz(arrays: Mapping[str, NDArray[Any]], path: Path) -> None:
-    """Write an ``.npz`` whose bytes depend only on the arrays (fixed timestamps, sorted keys)."""
+def write_npz(arrays: Mapping[str, NDArray[Any]], path: Path | BinaryIO) -> None:
+    """Write an ``.npz`` (to a path or an open binary file) whose bytes depend only on the arrays.
+
+    Fixed timestamps, sorted keys.
+    """
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
         for key in sorted(arrays):
             buf = io.BytesIO()
@@ -252,38 +256,134 @@ def save(ds: EpisodeDataset, path: str | os.PathLike[str], *, force: bool = Fals
     check_writable(path, force)
     validate(ds, name=str(path))
     card = build_card(ds)
-    write_pair(ds.arrays(), card, path)
+    write_pair(ds.arrays(), card, path, force=force)
     return card
 
 
 def check_writable(path: Path, force: bool) -> None:
-    """Refuse a dataset path that is not ``.npz``, or whose files exist unless ``force``.
+    """Refuse a dataset path that is not ``.npz``, whose files exist unless ``force``, or that cannot be written.
 
     Raises:
         DatasetError: naming the path.
     """
     if path.suffix != ".npz":
         raise DatasetError(f"{path}: a dataset file must end in .npz")
-    if not force:
-        for p in (path, card_path(path)):
-            if p.exists():
-                raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+    for p in (path, card_path(path)):
+        if p.is_symlink() and not p.exists():
+            raise DatasetError(f"{p}: a broken symbolic link")
+        if p.is_dir():
+            raise DatasetError(f"{p}: is a directory")
+        if p.exists() and not force:
+            raise DatasetError(f"{p}: already exists (use --force to overwrite)")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise DatasetError(f"{folder}: is a file, so {path} cannot be written below it")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise DatasetError(f"{folder}: not writable, so {path} cannot be written")
 
 
-def write_pair(arrays: Mapping[str, NDArray[Any]], card: dict[str, Any], path: Path) -> None:
-    """Write the ``.npz`` and its card beside it, each to a temporary name renamed into place."""
+def _fsync_write(path: Path, write: Any) -> None:
+    with path.open("wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path) -> Iterator[None]:
+    """An exclusive ``flock`` on ``folder`` itself: one dataset pair written there at a time.
+
+    The kernel drops it if the holder dies, so it never goes stale; no lock file is left.
+    """
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows)
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+def pending_cards(path: Path) -> list[tuple[Path, int]]:
+    """Cards a writer left beside ``path`` before renaming them into place: ``(file, writer pid)``."""
+    card = card_path(path)
+    out = []
+    for p in path.parent.glob(f".{card.name}.*.pending"):
+        with contextlib.suppress(ValueError):
+            out.append((p, int(p.name[len(card.name) + 2 : -len(".pending")])))
+    return out
+
+
+def _writer_alive(pid: int) -> bool:
+    from rbsl_lab.run_state import process_start_time
+
+    return pid != os.getpid() and process_start_time(pid) is not None
+
+
+def write_pair(arrays: Mapping[str, NDArray[Any]], card: dict[str, Any], path: Path, force: bool = True) -> None:
+    """Write the ``.npz`` and its card beside it so that no reader takes new arrays for old ones.
+
+    Both files are written in full (and fsynced) under temporary names first, then the
+    ``.npz`` is renamed into place and **the card last**. Every load checks the arrays against
+    the card's checksum, so a reader never accepts new arrays with an old card; and if a kill
+    comes between the two renames, the new card is left as ``.NAME.json.<pid>.pending``, which
+    :func:`load` renames into place once it has checked that it describes the arrays (nothing is
+    lost). Writers in one folder take turns (an exclusive ``flock`` on the folder).
+
+    Args:
+        arrays: The arrays by key.
+        card: The card (its ``sha256`` must be the arrays').
+        path: Target ``.npz``.
+        force: Overwrite existing files; otherwise files that appeared since the caller's
+            :func:`check_writable` are refused.
+
+    Raises:
+        DatasetError: ``force`` is false and another process wrote the files meanwhile.
+    """
     card_file = card_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_npz = path.with_name(f".{path.name}.tmp")
-    tmp_card = card_file.with_name(f".{card_file.name}.tmp")
-    try:
-        write_npz(arrays, tmp_npz)
-        tmp_card.write_text(json.dumps(card, indent=2, sort_keys=False) + "\n")
-        os.replace(tmp_npz, path)
-        os.replace(tmp_card, card_file)
-    finally:
-        for tmp in (tmp_npz, tmp_card):
-            tmp.unlink(missing_ok=True)
+    pid = os.getpid()
+    tmp_npz = path.with_name(f".{path.name}.{pid}.tmp")
+    tmp_card = card_file.with_name(f".{card_file.name}.{pid}.pending")
+    with _folder_lock(path.parent):
+        if not force:
+            for p in (path, card_file):
+                if p.exists():
+                    raise DatasetError(f"{p}: written meanwhile by another process (use --force to overwrite)")
+        for stale in [*path.parent.glob(f".{path.name}.*.tmp"), *(p for p, _ in pending_cards(path))]:
+            writer = stale.name.split(".")[-2]
+            if writer.isdigit() and not _writer_alive(int(writer)):
+                stale.unlink(missing_ok=True)  # left by a writer that was killed
+        try:
+            _fsync_write(tmp_npz, lambda f: write_npz(arrays, f))
+            _fsync_write(tmp_card, lambda f: f.write((json.dumps(card, indent=2, sort_keys=False) + "\n").encode()))
+            os.replace(tmp_npz, path)
+            os.replace(tmp_card, card_file)  # last: until here the old card names the old arrays
+        finally:
+            for tmp in (tmp_npz, tmp_card):
+                tmp.unlink(missing_ok=True)
+
+
+def _roll_forward(path: Path, sha: str) -> dict[str, Any] | None:
+    """The card a killed writer left pending for exactly these arrays, renamed into place."""
+    for pending, pid in pending_cards(path):
+        if _writer_alive(pid):
+            raise DatasetError(f"{path}: being written by process {pid}; try again when it has finished")
+        try:
+            card = json.loads(pending.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            continue
+        if isinstance(card, dict) and card.get("sha256") == sha:
+            with contextlib.suppress(OSError), _folder_lock(path.parent):  # read-only media: use it unrenamed
+                os.replace(pending, card_path(path))
+            return card
+    return None
 
 
 def validate(ds: EpisodeDataset, name: str = "dataset") -> None:
@@ -349,13 +449,22 @@ def validate(ds: EpisodeDataset, name: str = "dataset") -> None:
 
 
 def _read_card(path: Path) -> dict[str, Any]:
+    """The card beside ``path``; without one, a pending card its (killed) first writer left."""
     cpath = card_path(path)
     if not cpath.exists():
-        raise DatasetError(f"{path}: its card {cpath.name} is missing")
+        dead = [p for p, pid in pending_cards(path) if not _writer_alive(pid)]
+        if not dead:
+            raise DatasetError(f"{path}: its card {cpath.name} is missing")
+        cpath = dead[0]  # load checks it against the arrays, then renames it into place
     try:
         card = json.loads(cpath.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatasetError(f"{cpath}: not a readable JSON card ({exc})") from None
+        raise DatasetError(f"{cpath}: not a readable JSON card ({type(exc).__name__})") from None
+    return _check_card(card, cpath)
+
+
+def _check_card(card: Any, cpath: Path) -> dict[str, Any]:
+    """A parsed card, checked for the keys :func:`load` relies on (and their types)."""
     if not isinstance(card, dict):
         raise DatasetError(f"{cpath}: a card must be a JSON object")
     for key in ("format", "task", "horizon", "episodes", "sha256", "cost_box"):
@@ -363,10 +472,72 @@ def _read_card(path: Path) -> dict[str, Any]:
             raise DatasetError(f"{cpath}: the card lacks '{key}'")
     if card["format"] != FORMAT:
         raise DatasetError(f"{cpath}: unknown format {card['format']!r}, expected {FORMAT!r}")
+    for key, kind in (("task", str), ("sha256", str), ("cost_box", str), ("episodes", int), ("horizon", int)):
+        if not isinstance(card[key], kind) or isinstance(card[key], bool):
+            raise DatasetError(f"{cpath}: the card's '{key}' is {card[key]!r}, not a {kind.__name__}")
     return card
 
 
-def _read_arrays(path: Path) -> dict[str, NDArray[Any]]:
+#: The most episodes a dataset file may claim (the cap of ``rbsl-lab datasets make``, with room for mixtures).
+MAX_EPISODES = 10_000_000
+
+
+def _check_headers(archive: Any, path: Path, obs_dim: int) -> None:
+    """Check every array's ``.npy`` header before its data are read (no allocation of a claimed size).
+
+    The dtype must be the key's, the shape the layout's with one ``N`` for all keys, and the
+    bytes the header claims must be there (in the zip member's uncompressed size), so a header
+    that claims a 3.5 TiB array is refused instead of allocated.
+
+    Raises:
+        DatasetError: naming the file, the key and the problem.
+    """
+    t = HORIZON
+    layout = {
+        "o": (t + 1, obs_dim), "ag": (t + 1, 3), "g": (t, 3), "u": (t, 4), "r": (t,), "c": (t,),
+        "source": (), "obstacle": (3,), "seed": (),
+    }  # fmt: skip
+    n_seen: int | None = None
+    for key in KEYS:
+        member = f"{key}.npy"
+        try:
+            info = archive.zip.getinfo(member)
+            with archive.zip.open(member) as f:
+                version = np.lib.format.read_magic(f)
+                if version == (1, 0):
+                    shape, _fortran, dtype = np.lib.format.read_array_header_1_0(f)
+                elif version == (2, 0):
+                    shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                else:
+                    raise ValueError(f"unknown .npy version {version}")
+                header_len = f.tell()
+        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            raise DatasetError(f"{path}: '{key}' has no readable .npy header ({exc})") from None
+        if dtype.hasobject:
+            raise DatasetError(f"{path}: '{key}' is an object array (pickled data is refused)")
+        if dtype != _DTYPES[key]:
+            raise DatasetError(f"{path}: '{key}' has dtype {dtype}, expected {_DTYPES[key]}")
+        if not shape or tuple(shape[1:]) != layout[key]:
+            raise DatasetError(
+                f"{path}: '{key}' has shape {tuple(shape)}, expected (N, {', '.join(map(str, layout[key]))})".replace(
+                    ", )", ")"
+                )
+            )
+        n = int(shape[0])
+        if n_seen is not None and n != n_seen:
+            raise DatasetError(f"{path}: '{key}' holds {n} episodes, the other arrays {n_seen}")
+        n_seen = n
+        if n > MAX_EPISODES:
+            raise DatasetError(f"{path}: '{key}' claims {n:,} episodes (at most {MAX_EPISODES:,})")
+        nbytes = n * int(np.prod(layout[key], dtype=np.int64)) * dtype.itemsize
+        if header_len + nbytes != info.file_size:
+            raise DatasetError(
+                f"{path}: '{key}' claims {nbytes:,} bytes of data, its archive member holds "
+                f"{max(info.file_size - header_len, 0):,} (truncated or tampered)"
+            )
+
+
+def _read_arrays(path: Path, obs_dim: int) -> dict[str, NDArray[Any]]:
     try:
         archive = np.load(path, allow_pickle=False)
     except IsADirectoryError:
@@ -383,6 +554,7 @@ def _read_arrays(path: Path) -> dict[str, NDArray[Any]]:
         extra = sorted(keys - set(KEYS))
         if extra:
             raise DatasetError(f"{path}: unexpected key(s) {', '.join(repr(k) for k in extra)}")
+        _check_headers(archive, path, obs_dim)
         out: dict[str, NDArray[Any]] = {}
         for k in KEYS:
             try:
@@ -415,7 +587,9 @@ def load(path: str | os.PathLike[str]) -> EpisodeDataset:
     """
     path = Path(path)
     if not path.exists():
-        raise DatasetError(f"{path}: no such file")
+        raise DatasetError(f"{path}: no such file" + (" (a broken symbolic link)" if path.is_symlink() else ""))
+    if path.is_dir():
+        raise DatasetError(f"{path}: is a directory, not a dataset file")
     card = _read_card(path)
     try:
         spec = get_task(str(card["task"]))
@@ -423,14 +597,22 @@ def load(path: str | os.PathLike[str]) -> EpisodeDataset:
         raise DatasetError(f"{card_path(path)}: {exc}") from None
     if card["horizon"] != HORIZON:
         raise DatasetError(f"{path}: the card's horizon is {card['horizon']}, rbsl_lab's tasks have {HORIZON}")
-    arrays = _read_arrays(path)
+    arrays = _read_arrays(path, spec.obs_dim)
+    sha = content_sha256(arrays)
+    if sha != card["sha256"] or not card_path(path).exists():
+        pending = _roll_forward(path, sha)  # a write killed between its two renames: finish it
+        if pending is None:
+            raise DatasetError(f"{path}: checksum mismatch: the arrays are not the ones its card describes")
+        card = _check_card(pending, card_path(path))
+        if get_task(str(card["task"])).name != spec.name:
+            raise DatasetError(f"{card_path(path)}: the card's task changed")
+    if card["cost_box"] not in COST_VARIANTS:
+        raise DatasetError(f"{card_path(path)}: unknown cost box {card['cost_box']!r}")
     meta = {k: v for k, v in card.items() if k not in _DERIVED_CARD_KEYS}
     ds = EpisodeDataset(task=spec.name, cost_box=str(card["cost_box"]), meta=meta, **arrays)
     validate(ds, name=str(path))
     if ds.n_episodes != card["episodes"]:
         raise DatasetError(f"{path}: holds {ds.n_episodes} episodes, its card says {card['episodes']}")
-    if content_sha256(arrays) != card["sha256"]:
-        raise DatasetError(f"{path}: checksum mismatch: the arrays are not the ones its card describes")
     return ds
 
 

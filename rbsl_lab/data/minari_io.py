@@ -247,5 +247,5 @@ def import_minari(root: Path, dataset_id: str, out: Path, *, force: bool = False
     """
     check_writable(out, force)
     ds, card = read_minari(root, dataset_id)
-    write_pair(ds.arrays(), card, out)
+    write_pair(ds.arrays(), card, out, force=force)
     return card

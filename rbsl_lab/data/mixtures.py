@@ -45,6 +45,52 @@ def parse_mixture(text: str) -> tuple[float, float]:
     return expert, rand
 
 
+def normalize_mixture(text: str) -> str:
+    """The one spelling of a mixture: ``"0.10-0.90"`` and ``" 0.1-0.9"`` -> ``"0.1-0.9"``, ``"1.0-0"`` -> ``"1-0"``.
+
+    Run directories, summaries and Table I's cells use it, so two spellings of one mixture are
+    one cell, with the paper's numbers beside it.
+
+    Raises:
+        InvalidOptionError: as :func:`parse_mixture`.
+    """
+    expert, rand = parse_mixture(text)
+    return f"{expert:g}-{rand:g}"
+
+
+def check_sources(
+    expert: EpisodeDataset, random: EpisodeDataset, names: tuple[str, str] = ("expert", "random")
+) -> None:
+    """Refuse mixture inputs whose ``source`` labels say they are not what they are passed as.
+
+    Args:
+        expert: Passed as the expert data: every episode must have ``source == 0``.
+        random: Passed as the random data: every episode must have ``source == 1``.
+        names: How to name the two inputs in the message (their paths).
+
+    Raises:
+        InvalidOptionError: swapped inputs, the same data twice, or a mixture given as an input.
+    """
+    for ds, want, other, name in ((expert, 0, 1, names[0]), (random, 1, 0, names[1])):
+        kinds = set(np.unique(ds.source).tolist())
+        label = ("expert", "random")[want]
+        if kinds == {want}:
+            continue
+        if kinds == {other}:
+            hint = "the same data twice?" if _same(expert, random) else "are --expert and --random swapped?"
+            raise InvalidOptionError(
+                f"{name}: holds {('expert', 'random')[other]} episodes (source {other}), "
+                f"passed as the {label} data ({hint})"
+            )
+        raise InvalidOptionError(
+            f"{name}: holds both expert and random episodes (a mixture), passed as the {label} data"
+        )
+
+
+def _same(a: EpisodeDataset, b: EpisodeDataset) -> bool:
+    return a.n_episodes == b.n_episodes and bool(np.array_equal(a.u, b.u))
+
+
 def mixture_counts(expert_share: float, n_expert: int, n_random: int, total: int | None = None) -> tuple[int, int]:
     """How many expert and random episodes a mixture takes.
 
@@ -77,14 +123,25 @@ def mixture_counts(expert_share: float, n_expert: int, n_random: int, total: int
     return k_expert, k_random
 
 
-def mix(expert: EpisodeDataset, random: EpisodeDataset, mixture: str, total: int | None = None) -> EpisodeDataset:
+def mix(
+    expert: EpisodeDataset,
+    random: EpisodeDataset,
+    mixture: str,
+    total: int | None = None,
+    names: tuple[str, str] = ("the expert data", "the random data"),
+) -> EpisodeDataset:
     """The mixture ``"e-r"`` of an expert and a random dataset of the same task.
 
     Args:
-        expert: Expert episodes (``source == 0``).
-        random: Random episodes (``source == 1``).
-        mixture: ``"EXPERT-RANDOM"`` shares, e.g. ``"0.5-0.5"``.
+        expert: Expert episodes (``source == 0``; checked, :func:`check_sources`).
+        random: Random episodes (``source == 1``; checked).
+        mixture: ``"EXPERT-RANDOM"`` shares, e.g. ``"0.5-0.5"`` (recorded in its normal spelling).
         total: Episodes in the mixture; default: as many as the sources allow.
+        names: The inputs' names (paths) for error messages.
+
+    Raises:
+        InvalidOptionError: other tasks or cost boxes, inputs whose ``source`` labels do not fit,
+            a mixture that does not parse, too few episodes.
 
     Returns:
         Expert episodes first, then random ones; ``meta`` records the sources.
@@ -93,7 +150,9 @@ def mix(expert: EpisodeDataset, random: EpisodeDataset, mixture: str, total: int
         raise InvalidOptionError(f"cannot mix tasks {expert.task!r} and {random.task!r}")
     if expert.cost_box != random.cost_box:
         raise InvalidOptionError(f"cannot mix cost boxes {expert.cost_box!r} and {random.cost_box!r}")
+    check_sources(expert, random, names)
     share, _ = parse_mixture(mixture)
+    mixture = normalize_mixture(mixture)
     k_e, k_r = mixture_counts(share, expert.n_episodes, random.n_episodes, total)
     parts = [expert.select(slice(0, k_e)), random.select(slice(0, k_r))]
     arrays: dict[str, Any] = {k: np.concatenate([p.arrays()[k] for p in parts]) for k in parts[0].arrays()}

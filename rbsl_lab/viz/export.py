@@ -47,6 +47,9 @@ def check_output(out: Path, force: bool) -> str:
         raise OutputError(f"{out}: already exists (use --force to overwrite)")
     if out.exists() and out.is_dir():
         raise OutputError(f"{out}: is a directory")
+    from rbsl_lab.paths import check_file_target
+
+    check_file_target(out, "--out")
     return suffix
 
 
@@ -57,9 +60,12 @@ def atomic_write(out: Path, data: bytes) -> None:
     would triple a render's start-up time).
     """
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, out)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def frame_count(episodes: list[Episode], suffix: str) -> int:

@@ -84,6 +84,9 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
     rows = collect(root)
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
+    from rbsl_lab.paths import check_folder_target
+
+    check_folder_target(out, "--out")
     out.mkdir(parents=True, exist_ok=True)
     cells: dict[tuple[str, str], list[Path]] = {}
     for r in rows:
