@@ -22,21 +22,28 @@ def nearest_existing(path: Path) -> Path:
     return folder
 
 
-def check_folder_target(path: Path, flag: str) -> None:
+def check_folder_target(path: Path, flag: str, target: Path | None = None) -> None:
     """Refuse ``path`` as a folder to write into (made if missing) unless that can work.
+
+    Args:
+        path: The folder.
+        flag: The option that named it (for the message).
+        target: What the option named, if not ``path`` itself (a file to write in ``path``).
 
     Raises:
         InvalidOptionError: ``path`` (or an ancestor it would be made below) is a file or a
             broken link, or the folder that would hold it is not writable.
     """
+    shown = target or path
     found = nearest_existing(path)
     if found.is_symlink() and not found.exists():
-        raise InvalidOptionError(f"{flag} {path}: {found} is a broken symbolic link")
+        raise InvalidOptionError(f"{flag} {shown}: {found} is a broken symbolic link")
     if not found.is_dir():
-        below = "" if found == path else f", so {path} cannot be made below it"
-        raise InvalidOptionError(f"{flag} {path}: {found} is a file, not a folder{below}")
+        if found == shown:
+            raise InvalidOptionError(f"{flag} {shown}: is a file, not a folder")
+        raise InvalidOptionError(f"{flag} {shown}: {found} is a file, so {shown} cannot be made below it")
     if not os.access(found, os.W_OK | os.X_OK):
-        raise InvalidOptionError(f"{flag} {path}: {found} is not writable")
+        raise InvalidOptionError(f"{flag} {shown}: {found} is not writable")
 
 
 def check_file_target(path: Path, flag: str) -> None:
@@ -47,4 +54,4 @@ def check_file_target(path: Path, flag: str) -> None:
     """
     if path.is_dir():
         raise InvalidOptionError(f"{flag} {path}: is a directory, not a file")
-    check_folder_target(path.parent, flag)
+    check_folder_target(path.parent, flag, target=path)

@@ -168,14 +168,17 @@ def run_item(item: SweepItem, data_dir: Path | None) -> RunOutcome:
     """
     from rbsl_lab.runs import RunCompleteError
 
+    def text(exc: BaseException) -> str:
+        return str(exc).removeprefix(f"{item.run_dir}: ")
+
     try:
         return RunOutcome(item, "done", run_one(item, data_dir))
     except RunLockedError as exc:
-        return RunOutcome(item, "skipped", message=f"another process owns it: {exc}")
+        return RunOutcome(item, "skipped", message=text(exc))
     except (RunCompleteError, RunExistsError) as exc:
-        return RunOutcome(item, "skipped", message=f"finished by another process: {exc}")
+        return RunOutcome(item, "skipped", message=f"written by another process: {text(exc)}")
     except RbslError as exc:
-        return RunOutcome(item, "failed", message=str(exc))
+        return RunOutcome(item, "failed", message=text(exc))
     except Exception as exc:  # a run's failure is reported; the sweep goes on
         return RunOutcome(item, "failed", message=error_line(exc))
 

@@ -168,9 +168,11 @@ def _checkpoint_errors(path: Path) -> Iterator[None]:
     except KeyError as exc:
         raise RunDirError(f"{path}: lacks its part {exc} (a damaged or foreign checkpoint)") from None
     except (RuntimeError, ValueError, TypeError, IndexError, AttributeError) as exc:
-        text = str(exc).strip().splitlines()
-        first = next((ln.strip() for ln in text if "size mismatch" in ln), text[0] if text else type(exc).__name__)
-        raise RunDirError(f"{path}: does not fit the run's config.json ({first[:200]})") from None
+        lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+        telling = ("size mismatch", "Missing key", "Unexpected key")
+        first = next((ln for ln in lines if any(t in ln for t in telling)), lines[0] if lines else type(exc).__name__)
+        first = first if len(first) <= 160 else first[:157] + "..."
+        raise RunDirError(f"{path}: does not fit the run's config.json ({first})") from None
 
 
 def _state(run: _Run, cycle: int, best: dict[str, Any] | None, window: list[dict[str, float]]) -> dict[str, Any]:

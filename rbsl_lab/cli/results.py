@@ -16,7 +16,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
 
     root = Path(args.root)
     if not root.is_dir():
-        raise RunDirError(f"{root}: no such directory")
+        raise RunDirError(f"{root}: " + ("not a directory" if root.exists() else "no such directory"))
     rows = collect(root)
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")

@@ -16,9 +16,8 @@ def _cmd_tour(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rbsl_lab.data.experts import make_policy
-    from rbsl_lab.tour import format_rows, tour_task
-
     from rbsl_lab.paths import check_folder_target
+    from rbsl_lab.tour import format_rows, tour_task
 
     tasks = task_list(args.tasks)
     policies = split_list(args.policies)

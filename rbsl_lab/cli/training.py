@@ -70,13 +70,16 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from rbsl_lab.algos.config import check_cost_limit
     from rbsl_lab.evaluate import evaluate, format_metrics
     from rbsl_lab.train import load_agent, save_episodes
 
     run_dir = Path(args.run_dir)
+    if args.limit is not None:
+        check_cost_limit(args.limit)
+    loaded = [(which, *load_agent(run_dir, which, args.limit)) for which in ("latest", "best")]  # both, before any work
     results: dict[str, Any] = {}
-    for which in ("latest", "best"):
-        cfg, agent, cycle = load_agent(run_dir, which, args.limit)
+    for which, cfg, agent, cycle in loaded:
         results["limit"] = cfg.limit_record()
         with tqdm(total=args.episodes, desc=f"eval {which}", unit="ep", disable=None) as bar:
             ev = evaluate(

@@ -18,7 +18,7 @@ def _cmd_tui(args: argparse.Namespace) -> int:
     root = Path(args.root)
     if root.exists() and not root.is_dir():
         raise InvalidOptionError(f"--root {root}: not a directory")
-    if args.refresh <= 0:
+    if not (args.refresh > 0 and args.refresh < float("inf")):
         raise InvalidOptionError(f"--refresh must be > 0 seconds, got {args.refresh}")
     import importlib
 

@@ -474,7 +474,8 @@ def _check_card(card: Any, cpath: Path) -> dict[str, Any]:
         raise DatasetError(f"{cpath}: unknown format {card['format']!r}, expected {FORMAT!r}")
     for key, kind in (("task", str), ("sha256", str), ("cost_box", str), ("episodes", int), ("horizon", int)):
         if not isinstance(card[key], kind) or isinstance(card[key], bool):
-            raise DatasetError(f"{cpath}: the card's '{key}' is {card[key]!r}, not a {kind.__name__}")
+            what = "a whole number" if kind is int else "a string"
+            raise DatasetError(f"{cpath}: the card's '{key}' is {card[key]!r}, not {what}")
     return card
 
 
@@ -538,6 +539,12 @@ def _check_headers(archive: Any, path: Path, obs_dim: int) -> None:
 
 
 def _read_arrays(path: Path, obs_dim: int) -> dict[str, NDArray[Any]]:
+    try:
+        is_zip = zipfile.is_zipfile(path)
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot be read ({exc.strerror})") from None
+    if not is_zip:  # np.load would take any other bytes for a pickle (and refuse it as one)
+        raise DatasetError(f"{path}: not a readable .npz archive (not a zip file: truncated or corrupt)")
     try:
         archive = np.load(path, allow_pickle=False)
     except IsADirectoryError:

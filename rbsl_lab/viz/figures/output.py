@@ -80,7 +80,7 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
     from rbsl_lab.runs import RunDirError
 
     if not root.is_dir():
-        raise RunDirError(f"{root}: no such directory")
+        raise RunDirError(f"{root}: " + ("not a directory" if root.exists() else "no such directory"))
     rows = collect(root)
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
