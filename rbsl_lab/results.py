@@ -149,9 +149,18 @@ class Cell:
 
 def aggregate(rows: list[dict[str, Any]], which: str = "final") -> list[Cell]:
     """Group run summaries into cells (mean and population std over seeds)."""
+    from rbsl_lab.data.mixtures import normalize_mixture
+    from rbsl_lab.errors import InvalidOptionError
+
+    def mix_of(r: dict[str, Any]) -> str:  # runs written before mixtures had one spelling: 0.10-0.90
+        try:
+            return normalize_mixture(str(r["mix"]))
+        except InvalidOptionError:
+            return str(r["mix"])
+
     groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r["task"], r["mix"], r["algo"], r.get("variant", "paper")), []).append(r)
+        groups.setdefault((r["task"], mix_of(r), r["algo"], r.get("variant", "paper")), []).append(r)
     cells = []
     for (task, mix, algo, variant), runs in sorted(groups.items()):
         metrics = [r["final"] if which == "final" else r["best"]["metrics"] for r in runs]

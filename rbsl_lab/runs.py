@@ -10,6 +10,7 @@ A run directory holds::
     evals/final.npz        the episodes of the final evaluation
     summary.json           final and best evaluation (labelled), written when the run ends
     status.json            the owner's pid, start time and heartbeat, and how the run ended (rbsl_lab.run_state)
+    .status.lock           empty: its flock serialises claims of status.json
     events.out.tfevents.*  with ``tensorboard``: the metric lines as TensorBoard scalars
 
 Checkpoints are ``torch.save`` dicts of tensors and plain values, loaded with
@@ -163,7 +164,7 @@ def read_config(run_dir: Path) -> TrainConfig:
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunDirError(f"{path}: not readable JSON ({type(exc).__name__})") from None
+        raise RunDirError(f"{path}: not a valid run config (not readable JSON: {type(exc).__name__})") from None
     if not isinstance(data, dict):
         raise RunDirError(f"{path}: not a valid run config (a JSON object is expected)")
     try:

@@ -114,7 +114,19 @@ def plan(
     out: Path,
     overrides: dict[str, Any] | None = None,
 ) -> list[SweepItem]:
-    """The runs of a grid, each once (validated: an unknown name fails before anything runs)."""
+    """The runs of a grid, each once (validated: an unknown name fails before anything runs).
+
+    Raises:
+        InvalidOptionError: an unknown name, an override outside its field's rule, or an
+            override of a field that has its own list here (``algo``, ``task``, ``mix``,
+            ``seed``, ``preset``, ``variant``).
+    """
+    from rbsl_lab.algos.config_fields import IDENTITY_FIELDS
+    from rbsl_lab.errors import InvalidOptionError
+
+    given = sorted(set(overrides or {}) & set(IDENTITY_FIELDS))
+    if given:
+        raise InvalidOptionError(f"{given[0]} is set by its own option, not as an override")
     items: dict[Path, SweepItem] = {}
     for task in tasks:
         for mix in mixes:

@@ -265,9 +265,9 @@ _SETS: list[tuple[str, str]] = [
     ("log_every=0", "log_every must be a whole number from 1"),
     ("disc_updates=0", "disc_updates must be a whole number from 1"),
     ("disc_hidden=5000", "disc_hidden must be a whole number from 1 to 1,024"),
-    ("cost_limit=-1", "cost_limit must be in [0, 50]"),
-    ("cost_limit=51", "cost_limit must be in [0, 50]"),
-    ("cost_limit=nan", "cost_limit must be in [0, 50]"),
+    ("cost_limit=-1", "cost_limit (the cost limit l, violations per episode) must be in [0, 50]"),
+    ("cost_limit=51", "cost_limit (the cost limit l, violations per episode) must be in [0, 50]"),
+    ("cost_limit=nan", "cost_limit (the cost limit l, violations per episode) must be in [0, 50]"),
     ("q_c_limit=-1", "q_c_limit must be in [0, 1e+06]"),
     ("q_c_limit=inf", "q_c_limit must be in [0, 1e+06]"),
     ("lam=inf", "lam must be in [0, 1e+06]"),
@@ -480,13 +480,13 @@ CASES += [
     Case(
         "resume-cfg-not-json",
         ("train", "--resume", "{ws}/part"),
-        "config.json: not readable JSON",
+        "config.json: not a valid run config (not readable JSON",
         write("part/config.json", "{gamma"),
     ),
     Case(
         "resume-cfg-binary",
         ("train", "--resume", "{ws}/part"),
-        "config.json: not readable JSON",
+        "config.json: not a valid run config (not readable JSON",
         write("part/config.json", b"\xff\xfe\x00"),
     ),
     Case(
@@ -1277,7 +1277,7 @@ CASES += [
     Case(
         "info-mismatched-n",
         ("datasets", "info", "{ws}/bad/n.npz"),
-        "'u' holds 7 episodes, the other arrays 8",
+        "'o' has shape (8, 51, 19), expected (7, 51, 19)",
         fake_npz("bad/n.npz", {"u": (7, 50, 4)}),
     ),
     # --- tour ---
@@ -1385,7 +1385,7 @@ CASES += [
             "--out",
             "{ws}/sw",
         ),
-        "gcsl_reach_0.5-0.5_s0/config.json: not readable JSON",
+        "gcsl_reach_0.5-0.5_s0/config.json: not a valid run config (not readable JSON",
         chain(copy("run", "sw/gcsl_reach_0.5-0.5_s0"), write("sw/gcsl_reach_0.5-0.5_s0/config.json", "{")),
     ),
     Case(

@@ -92,7 +92,7 @@ def test_cli_make_list_info_and_refuse_overwrite(tmp_path: Path) -> None:
     [
         (["--task", "pusher", "--policy", "random", "--episodes", "2"], "unknown task 'pusher'"),
         (["--task", "push", "--policy", "greedy", "--episodes", "2"], "invalid choice: 'greedy'"),
-        (["--task", "push", "--policy", "random", "--episodes", "-3"], "expected a number >= 1"),
+        (["--task", "push", "--policy", "random", "--episodes", "-3"], "expected a whole number from 1"),
         (["--task", "push", "--policy", "expert", "--episodes", "2", "--noise", "5"], "noise must lie in [0, 1]"),
     ],
 )

@@ -169,7 +169,7 @@ async def test_bad_form_input_gives_inline_messages_and_launches_nothing(tmp_pat
         assert error_of(app, "seeds") == "--seeds expects comma-separated whole numbers, got '1,x'"
         assert error_of(app, "sets").startswith("--set 'bogus=1': expected FIELD=VALUE with a config field")
         await fill_form(pilot, sets="hidden=0")
-        assert error_of(app, "sets") == "hidden must be a positive integer, got 0"
+        assert error_of(app, "sets") == "--set 'hidden=0': hidden must be a whole number from 1 to 1,024, got 0"
         app.screen.query_one("#limit", Input).value = "0"
         await pilot.press("ctrl+l")
         await settle(pilot)

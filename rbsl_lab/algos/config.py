@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
-from rbsl_lab.algos.config_fields import IDENTITY_FIELDS, check_field, check_work_size
+from rbsl_lab.algos.config_fields import check_field, check_work_size
 from rbsl_lab.algos.cost_critic import constraint_limit
 from rbsl_lab.data.mixtures import normalize_mixture, parse_mixture
 from rbsl_lab.envs.tasks import HORIZON, get_task
@@ -381,11 +381,6 @@ def resolve_config(
         raise InvalidOptionError(f"seed must be >= 0, got {seed}")
     spec = get_task(task)
     share, _ = parse_mixture(mix)
-    given = sorted(set(overrides) & set(IDENTITY_FIELDS))
-    if given:
-        raise InvalidOptionError(
-            f"{given[0]} is set by its own option (--{given[0]}), not as an override (--set {given[0]}=...)"
-        )
     names = {f.name for f in fields(TrainConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:

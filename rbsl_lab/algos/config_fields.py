@@ -34,6 +34,7 @@ class FieldRule:
         choices: The allowed strings (``str`` fields with a fixed set).
         mixture: A ``str`` that must parse as an expert-random mixture.
         nan_ok: ``nan`` is allowed (a value not resolved yet).
+        meaning: What the field is, in words, for its error message.
     """
 
     kind: type
@@ -44,6 +45,7 @@ class FieldRule:
     choices: tuple[str, ...] | None = None
     mixture: bool = False
     nan_ok: bool = False
+    meaning: str = ""
 
     def describe(self) -> str:
         """The allowed values in words, as the field docstrings quote them."""
@@ -68,7 +70,8 @@ class FieldRule:
         """
 
         def bad(why: str = "") -> InvalidOptionError:
-            return InvalidOptionError(f"{name} must be {self.describe()}, got {value!r}{why}")
+            what = f"{name} ({self.meaning})" if self.meaning else name
+            return InvalidOptionError(f"{what} must be {self.describe()}, got {value!r}{why}")
 
         if self.kind is bool:
             if not isinstance(value, bool):
@@ -166,7 +169,7 @@ FIELD_RULES: dict[str, FieldRule] = {
     "shaping": _choice("paper", "release"),
     "filtering": _choice("paper", "release"),
     "lam": _WEIGHT,
-    "cost_limit": _float(0.0, float(HORIZON)),
+    "cost_limit": FieldRule(float, 0.0, float(HORIZON), meaning="the cost limit l, violations per episode"),
     "q_c_limit": FieldRule(float, 0.0, 1e6, nan_ok=True),
     "disc_updates": _COUNT,
     "disc_lr": _RATE,

@@ -58,14 +58,17 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
     from rbsl_lab.errors import InvalidOptionError
 
     out: dict[str, object] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
+    for item in items:  # every name first, then the values
+        key, sep, _ = item.partition("=")
         key = key.strip()
         if not sep or key not in FIELD_RULES:
             valid = ", ".join(sorted(k for k in FIELD_RULES if k not in IDENTITY_FIELDS))
             raise InvalidOptionError(f"--set {item!r}: expected FIELD=VALUE with a config field ({valid})")
         if key in IDENTITY_FIELDS:
             raise InvalidOptionError(f"--set {item!r}: {key} has its own option, --{key}")
+    for item in items:
+        key, _, text = item.partition("=")
+        key = key.strip()
         if key in out:
             raise InvalidOptionError(f"--set {item!r}: {key} is set twice")
         try:

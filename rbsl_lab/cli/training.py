@@ -166,6 +166,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
             result = run_sweep(items, args.workers, data_dir, on_outcome=settle)
             interrupted = result.interrupted
+            notes += [f"{o.item.run_dir}: cancelled while training (resumable)" for o in result.of("cancelled")]
     if interrupted:
         cancelled = [o.item.run_dir for o in result.of("cancelled")]
         queued = result.of("not started")
@@ -180,7 +181,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if any((it.run_dir / "summary.json").exists() for it in items):
         print(format_table(aggregate(collect(out))))
     if notes:
-        print(f"{len(notes)} run(s) left to other processes (see 'skipped' above)")
+        print(f"{len(notes)} run(s) not finished by this sweep:")
+        for line in notes:
+            print(f"  {line}")
     if failed:
         print(
             f"rbsl-lab: {len(failed)} of {len(items)} runs failed (run the same sweep again to retry them):",

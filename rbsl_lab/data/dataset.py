@@ -356,10 +356,7 @@ def write_pair(arrays: Mapping[str, NDArray[Any]], card: dict[str, Any], path: P
             for p in (path, card_file):
                 if p.exists():
                     raise DatasetError(f"{p}: written meanwhile by another process (use --force to overwrite)")
-        for stale in [*path.parent.glob(f".{path.name}.*.tmp"), *(p for p, _ in pending_cards(path))]:
-            writer = stale.name.split(".")[-2]
-            if writer.isdigit() and not _writer_alive(int(writer)):
-                stale.unlink(missing_ok=True)  # left by a writer that was killed
+        _clear_dead_writes(path)
         try:
             _fsync_write(tmp_npz, lambda f: write_npz(arrays, f))
             _fsync_write(tmp_card, lambda f: f.write((json.dumps(card, indent=2, sort_keys=False) + "\n").encode()))
@@ -368,6 +365,15 @@ def write_pair(arrays: Mapping[str, NDArray[Any]], card: dict[str, Any], path: P
         finally:
             for tmp in (tmp_npz, tmp_card):
                 tmp.unlink(missing_ok=True)
+
+
+def _clear_dead_writes(path: Path) -> None:
+    """Remove the temporary files of writers of ``path`` that were killed (best effort)."""
+    for stale in [*path.parent.glob(f".{path.name}.*.tmp"), *(p for p, _ in pending_cards(path))]:
+        writer = stale.name.split(".")[-2]
+        if writer.isdigit() and not _writer_alive(int(writer)):
+            with contextlib.suppress(OSError):
+                stale.unlink()
 
 
 def _roll_forward(path: Path, sha: str) -> dict[str, Any] | None:
@@ -498,7 +504,7 @@ def _check_headers(archive: Any, path: Path, obs_dim: int) -> None:
         "o": (t + 1, obs_dim), "ag": (t + 1, 3), "g": (t, 3), "u": (t, 4), "r": (t,), "c": (t,),
         "source": (), "obstacle": (3,), "seed": (),
     }  # fmt: skip
-    n_seen: int | None = None
+    headers: dict[str, tuple[tuple[int, ...], np.dtype[Any], int, int]] = {}
     for key in KEYS:
         member = f"{key}.npy"
         try:
@@ -511,30 +517,28 @@ def _check_headers(archive: Any, path: Path, obs_dim: int) -> None:
                     shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
                 else:
                     raise ValueError(f"unknown .npy version {version}")
-                header_len = f.tell()
+                headers[key] = (tuple(int(x) for x in shape), dtype, f.tell(), info.file_size)
         except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise DatasetError(f"{path}: '{key}' has no readable .npy header ({exc})") from None
+    for key, (_shape, dtype, _, _) in headers.items():  # in validate()'s order: dtypes, horizon, shapes
         if dtype.hasobject:
             raise DatasetError(f"{path}: '{key}' is an object array (pickled data is refused)")
         if dtype != _DTYPES[key]:
             raise DatasetError(f"{path}: '{key}' has dtype {dtype}, expected {_DTYPES[key]}")
-        if not shape or tuple(shape[1:]) != layout[key]:
-            raise DatasetError(
-                f"{path}: '{key}' has shape {tuple(shape)}, expected (N, {', '.join(map(str, layout[key]))})".replace(
-                    ", )", ")"
-                )
-            )
-        n = int(shape[0])
-        if n_seen is not None and n != n_seen:
-            raise DatasetError(f"{path}: '{key}' holds {n} episodes, the other arrays {n_seen}")
-        n_seen = n
-        if n > MAX_EPISODES:
-            raise DatasetError(f"{path}: '{key}' claims {n:,} episodes (at most {MAX_EPISODES:,})")
-        nbytes = n * int(np.prod(layout[key], dtype=np.int64)) * dtype.itemsize
-        if header_len + nbytes != info.file_size:
+    u_shape = headers["u"][0]
+    if len(u_shape) >= 2 and u_shape[1] != t:
+        raise DatasetError(f"{path}: episodes have horizon {u_shape[1]} (actions 'u' {u_shape}), expected {t}")
+    n = u_shape[0] if u_shape else 0
+    for key, (shape, dtype, header_len, member_size) in headers.items():
+        if shape and shape[0] > MAX_EPISODES:
+            raise DatasetError(f"{path}: '{key}' claims {shape[0]:,} episodes (at most {MAX_EPISODES:,})")
+        if shape != (n, *layout[key]):
+            raise DatasetError(f"{path}: '{key}' has shape {shape}, expected {(n, *layout[key])}")
+        nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        if header_len + nbytes != member_size:
             raise DatasetError(
                 f"{path}: '{key}' claims {nbytes:,} bytes of data, its archive member holds "
-                f"{max(info.file_size - header_len, 0):,} (truncated or tampered)"
+                f"{max(member_size - header_len, 0):,} (truncated or tampered)"
             )
 
 
@@ -613,6 +617,8 @@ def load(path: str | os.PathLike[str]) -> EpisodeDataset:
         card = _check_card(pending, card_path(path))
         if get_task(str(card["task"])).name != spec.name:
             raise DatasetError(f"{card_path(path)}: the card's task changed")
+    else:
+        _clear_dead_writes(path)  # the pair checks out: what a killed writer left never landed
     if card["cost_box"] not in COST_VARIANTS:
         raise DatasetError(f"{card_path(path)}: unknown cost box {card['cost_box']!r}")
     meta = {k: v for k, v in card.items() if k not in _DERIVED_CARD_KEYS}
