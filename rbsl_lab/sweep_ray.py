@@ -32,31 +32,19 @@ import shutil
 import tarfile
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rbsl_lab.errors import RbslError
-from rbsl_lab.sweep import SweepItem, run_one
+from rbsl_lab.sweep import RunFailure, SweepItem, run_one
+
+__all__ = ["FILES_MODES", "RayMissingError", "RunFailure", "run_sweep_ray"]
 
 FILES_MODES: tuple[str, ...] = ("shared", "copy")
 
 
 class RayMissingError(RbslError):
     """``--backend ray`` without Ray installed."""
-
-
-@dataclass(frozen=True)
-class RunFailure:
-    """A run of a sweep that raised.
-
-    Attributes:
-        item: The run.
-        error: The exception's last line.
-    """
-
-    item: SweepItem
-    error: str
 
 
 def _pack(run_dir: Path) -> bytes:

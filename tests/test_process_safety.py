@@ -236,6 +236,25 @@ def test_a_run_that_failed_before_its_first_checkpoint_does_not_block_a_rerun(
         train_mod.train(cfg, tmp_path / "r", data_dir)
 
 
+def test_a_torn_last_metric_line_is_dropped_by_readers_and_by_resume(
+    data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], one_torch_thread: None
+) -> None:
+    from rbsl_lab.train import resume, train
+
+    cfg = resolve_config("wgcsl", "reach", "0.5-0.5", preset="smoke")
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "r", data_dir, stop_after=4)
+    kept = metric_keys(tmp_path / "r")
+    with (tmp_path / "r" / "metrics.jsonl").open("a") as f:
+        f.write('{"kind": "train", "cycle": 5, "loss/ac')  # a kill in the middle of a write
+    assert metric_keys(tmp_path / "r") == kept
+    assert main(["curve", str(tmp_path / "r")]) == 0
+    assert "eval         3" in capsys.readouterr().out
+    resume(tmp_path / "r", data_dir)
+    keys = metric_keys(tmp_path / "r")
+    assert len(keys) == len(set(keys)) and keys[-1] == ("final", 6)
+
+
 def test_table_joins_two_spellings_of_one_mixture(tmp_path: Path) -> None:
     from rbsl_lab.results import aggregate
 
