@@ -140,7 +140,11 @@ def plan(
 
 
 def check_existing(items: list[SweepItem]) -> None:
-    """Refuse a sweep whose run directories hold runs of another config (or are files).
+    """Refuse a sweep that would resume a run of another config (or whose run directory is a file).
+
+    A sweep resumes the unfinished runs it finds with their own ``config.json``; one written
+    with other overrides would go on as it started, not as this sweep asks, so it is refused.
+    Finished runs are skipped whatever their config.
 
     Raises:
         RunDirError: naming the first such directory and a field that differs.
@@ -150,7 +154,7 @@ def check_existing(items: list[SweepItem]) -> None:
     for it in items:
         if it.run_dir.exists() and not it.run_dir.is_dir():
             raise RunDirError(f"{it.run_dir}: is a file, not a run directory")
-        if not (it.run_dir / "config.json").exists():
+        if not (it.run_dir / "config.json").exists() or (it.run_dir / "summary.json").exists():
             continue
         on_disk = read_config(it.run_dir)
         if on_disk != it.cfg:

@@ -1366,7 +1366,7 @@ CASES += [
             "{ws}/sw",
         ),
         "holds a run with another config (cycles 6, this sweep: 9)",
-        copy("run", "sw/gcsl_reach_0.5-0.5_s0"),
+        copy("part", "sw/gcsl_reach_0.5-0.5_s0"),
     ),
     Case(
         "sweep-bad-config",
@@ -1386,7 +1386,7 @@ CASES += [
             "{ws}/sw",
         ),
         "gcsl_reach_0.5-0.5_s0/config.json: not a valid run config (not readable JSON",
-        chain(copy("run", "sw/gcsl_reach_0.5-0.5_s0"), write("sw/gcsl_reach_0.5-0.5_s0/config.json", "{")),
+        chain(copy("part", "sw/gcsl_reach_0.5-0.5_s0"), write("sw/gcsl_reach_0.5-0.5_s0/config.json", "{")),
     ),
     Case(
         "sweep-dir-is-file",
