@@ -3,7 +3,8 @@
 The grid, the run directories and the resume rules are those of :mod:`rbsl_lab.sweep`: finished
 runs are skipped, unfinished ones resumed, and each run is the same computation as on the local
 pool (one torch thread, the same seed), so it writes the same ``metrics.jsonl``. A run that fails
-is reported (:class:`RunFailure`) and the others go on.
+is reported (:class:`RunFailure`) and the others go on; with shared files, a run that another
+process owns (another sweep, ``train``, the terminal app) is skipped, as on the local pool.
 
 Where the run directories live:
 
@@ -36,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from rbsl_lab.errors import RbslError
-from rbsl_lab.sweep import RunFailure, SweepItem, run_one
+from rbsl_lab.sweep import RunFailure, RunOutcome, SweepItem, run_item, run_one
 
 __all__ = ["FILES_MODES", "RayMissingError", "RunFailure", "run_sweep_ray"]
 
@@ -143,7 +144,7 @@ def run_sweep_ray(
     try:
         pending: dict[Any, SweepItem]
         if files == "shared":
-            in_place = ray.remote(num_cpus=1, max_retries=0)(run_one)
+            in_place = ray.remote(num_cpus=1, max_retries=0)(run_item)  # a run another process owns: skipped
             pending = {in_place.remote(it, data_dir): it for it in todo}
         else:
             copied = ray.remote(num_cpus=1, max_retries=0)(_run_copied)
@@ -155,16 +156,19 @@ def run_sweep_ray(
                 try:
                     out = ray.get(ref)
                 except Exception as exc:  # a run's failure is reported; the sweep goes on
-                    failure = RunFailure(it, _last_line(exc))
-                    failures.append(failure)
-                    if on_fail:
-                        on_fail(failure)
-                    continue
+                    out = RunOutcome(it, "failed", message=_last_line(exc))
+                if isinstance(out, RunOutcome) and out.status != "done":
+                    if out.status == "failed":
+                        failure = RunFailure(it, out.message)
+                        failures.append(failure)
+                        if on_fail:
+                            on_fail(failure)
+                    continue  # skipped: another process trains it or has finished it
                 if files == "copy":
                     summary, packed = out
                     _install(it, packed)
                 else:
-                    summary = out
+                    summary = out.summary if isinstance(out, RunOutcome) else out
                 results.append(summary)
                 if on_done:
                     on_done(it, summary)
