@@ -219,7 +219,7 @@ def test_a_run_that_failed_before_its_first_checkpoint_does_not_block_a_rerun(
     import rbsl_lab.train as train_mod
 
     cfg = resolve_config("gcsl", "reach", "0.5-0.5", preset="smoke")
-    real = train_mod.evaluate
+    real = getattr(train_mod, "evaluate")  # noqa: B009 (train imports it; mypy sees no export)
 
     def broken(*args: object, **kwargs: object) -> None:
         raise MemoryError
