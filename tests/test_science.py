@@ -71,7 +71,7 @@ def test_table_refuses_an_unreadable_summary(tmp_path: Path, capsys: pytest.Capt
     (run / "summary.json").write_text("{not json")
     code, out, err = run_cli(["table", str(tmp_path), "--format", "csv"], capsys)
     assert code == 2 and out == ""
-    assert err.strip() == f"rbsl-lab: error: {run / 'summary.json'}: unreadable (JSONDecodeError)"
+    assert err.strip() == f"rbsl-lab: error: {run / 'summary.json'}: not readable JSON (JSONDecodeError)"
 
 
 # ---- sweep --mixes paper --------------------------------------------------------------------
@@ -303,8 +303,8 @@ def test_ablation_rows_average_each_folder(tmp_path: Path) -> None:
                 (run / "tradeoff" / "pi_g.json").write_text(json.dumps({"metrics": final(s + 0.1, c + 4)}))
     rows = ablation_rows(tmp_path)
     assert [r.name for r in rows] == ["default", "minus_switching", "minus_eps"]
-    assert (rows[0].success, rows[0].cost, rows[0].cost_std) == (pytest.approx(0.7), 5.0, 1.0)
-    assert (rows[1].success, rows[1].cost) == (pytest.approx(0.8), 9.0)
+    assert rows[0].success == pytest.approx(0.7) and (rows[0].cost, rows[0].cost_std) == (5.0, 1.0)
+    assert rows[1].success == pytest.approx(0.8) and rows[1].cost == 9.0
     md = to_markdown(rows).splitlines()
     assert md[2].startswith("| RbSL (paper variant, every part on) | 2 | 0.700 ± 0.100 | 5.00 ± 1.00 |")
     assert md[2].endswith("| 0.800 / 9.00 |") and md[3].endswith("|  |")  # pi_g column; none for pi_g's own row

@@ -1,4 +1,4 @@
-"""``rbsl-lab table|curve``: results over finished runs."""
+"""``rbsl-lab table|curve|tradeoff|ablation``: results over finished runs."""
 
 from __future__ import annotations
 
@@ -14,15 +14,14 @@ if TYPE_CHECKING:
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
+    from rbsl_lab.results import collect
     from rbsl_lab.runs import RunDirError
-    from rbsl_lab.table_formats import finished_runs, render_table
+    from rbsl_lab.table_formats import render_table
 
     root = Path(args.root)
     if not root.is_dir():
-        raise RunDirError(f"{root}: no such directory")
-    rows, problems = finished_runs(root)
-    if problems:
-        raise RunDirError(problems[0])
+        raise RunDirError(f"{root}: " + ("not a directory" if root.exists() else "no such directory"))
+    rows = collect(root)  # one line naming a damaged summary.json
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
     sys.stdout.write(render_table(root, args.format, args.which))
@@ -87,7 +86,7 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     from rbsl_lab.cli.common import parse_overrides
     from rbsl_lab.errors import InvalidOptionError
     from rbsl_lab.runs import atomic_write_bytes
-    from rbsl_lab.sweep import run_sweep
+    from rbsl_lab.sweep import check_existing, run_sweep
     from rbsl_lab.tradeoff import evaluate_limits
 
     try:
@@ -97,10 +96,24 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     study = Path(args.study)
     names = split_list(args.only) if args.only else None
     items = plan_ablation(study, args.task, args.mix, seeds, args.preset, parse_overrides(args.set), names)
+    check_existing(items)
     done = sum((it.run_dir / "summary.json").exists() for it in items)
     data_dir = Path(args.data_dir) if args.data_dir else None
+    if data_dir is None and args.preset == "small":
+        from rbsl_lab.cli.datasets import fill_cache
+
+        fill_cache([items[0].cfg.task], None, args.workers)
     with tqdm(total=len(items), initial=done, desc="ablation", unit="run", disable=None) as bar:
-        run_sweep(items, args.workers, data_dir, on_done=lambda it, s: bar.update(1))
+        report = run_sweep(items, args.workers, data_dir, on_outcome=lambda o: bar.update(o.status == "done"))
+    if report.interrupted:
+        print(
+            "rbsl-lab: ablation interrupted; running runs stopped (resumable): run it again to go on", file=sys.stderr
+        )
+        return 130
+    if report.failures:
+        for failure in report.failures:
+            print(f"rbsl-lab: run failed: {failure.item.run_dir}: {failure.error}", file=sys.stderr)
+        return 1
     for it in tqdm(items, desc="pi_g alone", unit="run", disable=None):
         evaluate_limits(it.run_dir, (), args.episodes)
     text = to_markdown(ablation_rows(study))
