@@ -62,6 +62,11 @@ def plan_ablation(
     return items
 
 
+#: Folder of a study's WGCSL runs at the same budget (``rbsl-lab sweep --algos wgcsl``), if any:
+#: RbSL's pi_g is WGCSL plus three changes, so the pi_g column reads against it.
+REFERENCE = "wgcsl_reference"
+
+
 @dataclass(frozen=True)
 class AblationRow:
     """One row of the ablation table (mean and population std over seeds).
@@ -107,8 +112,8 @@ def ablation_rows(study: Path) -> list[AblationRow]:
 
     Each row averages the final evaluations (``summary.json``) of the runs in its folder, and
     their pi_g-alone re-evaluations (``tradeoff/pi_g.json``) where present;
-    ``minus_switching`` is the default runs' pi_g alone as a row of its own. Entries without
-    finished runs are left out.
+    ``minus_switching`` is the default runs' pi_g alone as a row of its own, and WGCSL's runs
+    in :data:`REFERENCE` close the table. Entries without finished runs are left out.
     """
     rows = []
     for name, (label, _) in ABLATIONS.items():
@@ -119,6 +124,10 @@ def ablation_rows(study: Path) -> list[AblationRow]:
         if name == "default" and pi_g:
             label = "minus switching (pi_g alone, the default runs' final checkpoints)"
             rows.append(_row("minus_switching", label, pi_g, []))
+    reference = sorted((study / REFERENCE).glob("*/summary.json"))
+    if reference:
+        label = "WGCSL at the same budget (reference: pi_g without its TD3+BC term, unsafe-ending rule, Polyak 0.95)"
+        rows.append(_row(REFERENCE, label, [json.loads(p.read_text())["final"] for p in reference], []))
     return rows
 
 

@@ -11,7 +11,7 @@
 # tradeoff: RbSL's final checkpoints of figure3 re-evaluated at l in {0.5, 1, 1.5, 3} and with
 #           pi_g alone, against the other algorithms (no retraining).
 # ablation_reach: RbSL on ReachObstacle 0-1 at the tiny preset with each part switched off
-#           alone, 3 seeds.
+#           alone (and pi_g alone for each), 3 seeds; WGCSL at the same budget as a reference.
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
 #           study's tables and figures into results/<study>/.
 set -euo pipefail
@@ -47,6 +47,7 @@ fi
 
 if want ablation_reach; then
   $lab ablation "$root/ablation_reach" --task reach --mix 0-1 --seeds 0,1,2 --preset tiny
+  $lab sweep --algos wgcsl --tasks reach --mixes 0-1 --seeds 0,1,2 --preset tiny --out "$root/ablation_reach/wgcsl_reference"
 fi
 
 if want publish; then

@@ -301,8 +301,12 @@ def test_ablation_rows_average_each_folder(tmp_path: Path) -> None:
             (run / "summary.json").write_text(json.dumps({"final": final(s, c)}))
             if name == "default":
                 (run / "tradeoff" / "pi_g.json").write_text(json.dumps({"metrics": final(s + 0.1, c + 4)}))
+    ref = tmp_path / "wgcsl_reference" / "wgcsl_reach_0-1_s0"
+    ref.mkdir(parents=True)
+    (ref / "summary.json").write_text(json.dumps({"final": final(0.9, 11.0)}))
     rows = ablation_rows(tmp_path)
-    assert [r.name for r in rows] == ["default", "minus_switching", "minus_eps"]
+    assert [r.name for r in rows] == ["default", "minus_switching", "minus_eps", "wgcsl_reference"]
+    assert (rows[-1].seeds, rows[-1].cost) == (1, 11.0)
     assert rows[0].success == pytest.approx(0.7) and (rows[0].cost, rows[0].cost_std) == (5.0, 1.0)
     assert rows[1].success == pytest.approx(0.8) and rows[1].cost == 9.0
     md = to_markdown(rows).splitlines()
