@@ -4,8 +4,8 @@
 #   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|publish|all]   (default: runs/studies all)
 # cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
 #           each checked against rbsl_lab/reference/small_datasets.sha256.
-# budget:   GCSL on expert data (1-0) at the small preset on all four tasks, beside half the
-#           expert's success (the budget's learning target).
+# budget:   GCSL on expert data (1-0) at the small preset on all four tasks, 3 seeds, beside half
+#           the expert's success (the budget's learning target).
 # figure3:  the four cells of the paper's Figure 3 (Push, PickAndPlace, Slide 0.5-0.5; Reach 0-1)
 #           at the small preset, five algorithms, seeds $SEEDS (default 0).
 # tradeoff: RbSL's final checkpoints of figure3 re-evaluated at l in {0.5, 1, 1.5, 3} and with
@@ -30,7 +30,7 @@ if want cache; then
 fi
 
 if want budget; then
-  $lab sweep --algos gcsl --tasks all --mixes 1-0 --seeds "$seeds" --preset small --out "$root/budget"
+  $lab sweep --algos gcsl --tasks all --mixes 1-0 --seeds 0,1,2 --preset small --out "$root/budget"
   $py scripts/study_tables.py budget "$root/budget" "$cache"
 fi
 
