@@ -70,7 +70,11 @@ if want publish; then
     fi
     $py scripts/study_tables.py times "$out" > "$out/times.md"
   done
-  if [ -d results/budget ]; then $py scripts/study_tables.py budget results/budget "$cache" > results/budget/budget.md; fi
+  if [ -d results/budget ]; then
+    mkdir -p results/budget/cards  # the datasets' cards (small JSON files): what budget.md reads
+    cp "$cache"/*.json results/budget/cards/
+    $py scripts/study_tables.py budget results/budget results/budget/cards > results/budget/budget.md
+  fi
   if [ -d results/figure3 ]; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
     $lab plot results/figure3 --out results/figure3/plots --no-png
