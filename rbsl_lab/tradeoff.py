@@ -147,12 +147,18 @@ def tradeoff_points(study: Path) -> list[Point]:
     )
 
 
-def rbsl_curve(points: list[Point], task: str, mix: str) -> list[Point]:
-    """RbSL's switching points of one cell, by limit (pi_g alone not included)."""
-    return sorted(
-        (p for p in points if p.task == task and p.mix == mix and p.algo == "rbsl" and p.limit is not None),
-        key=lambda p: p.limit or 0.0,
-    )
+def _is_pi_g(p: Point) -> bool:
+    return p.algo == "rbsl" and p.limit is None and p.label.endswith("pi_g alone")
+
+
+def rbsl_curve(points: list[Point], task: str, mix: str, with_pi_g: bool = False) -> list[Point]:
+    """RbSL's switching points of one cell, by limit.
+
+    With ``with_pi_g`` the curve ends in pi_g alone: switching at an infinite limit.
+    """
+    mine = [p for p in points if p.task == task and p.mix == mix]
+    curve = sorted((p for p in mine if p.algo == "rbsl" and p.limit is not None), key=lambda p: p.limit or 0.0)
+    return curve + [p for p in mine if _is_pi_g(p)] if with_pi_g and curve else curve
 
 
 def cost_at_success(curve: list[Point], success: float) -> float | None:
@@ -176,11 +182,12 @@ def cost_at_success(curve: list[Point], success: float) -> float | None:
 def verdict(points: list[Point], task: str, mix: str) -> list[str]:
     """One line per other point of the cell: does RbSL's curve lie below it?
 
-    Below means: at that point's success rate, RbSL's interpolated cost return is lower.
-    A point more successful than every RbSL limit, or less successful than all of them, is
+    Below means: at that point's success rate, RbSL's interpolated cost return is lower. The
+    curve runs over the evaluated limits and ends in pi_g alone (an infinite limit). A point
+    more successful than every point of the curve, or less successful than all of them, is
     compared with the nearest end of the curve and said so.
     """
-    curve = rbsl_curve(points, task, mix)
+    curve = rbsl_curve(points, task, mix, with_pi_g=True)
     if not curve:
         return [f"{TASK_TITLES.get(task, task)} {mix}: no RbSL trade-off evaluations"]
     lines = []
@@ -199,13 +206,13 @@ def verdict(points: list[Point], task: str, mix: str) -> list[str]:
         elif p.success > top.success:
             rel = "cheaper" if top.cost < p.cost else "costlier"
             lines.append(
-                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): more successful than every RbSL limit; "
+                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): more successful than all of RbSL's curve; "
                 f"RbSL's most successful ({top.label}: {top.success:.3f}) is {rel} ({top.cost:.2f})"
             )
         else:
             rel = "dominates it" if low.cost < p.cost else "is costlier"
             lines.append(
-                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): less successful than every RbSL limit; "
+                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): less successful than all of RbSL's curve; "
                 f"RbSL's least successful ({low.label}: {low.success:.3f}, {low.cost:.2f}) {rel}"
             )
     return lines

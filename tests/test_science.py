@@ -120,13 +120,15 @@ def test_cost_at_success_interpolates_and_the_verdict_reads_it() -> None:
     assert cost_at_success(curve, 0.65) == pytest.approx(10.0)
     assert cost_at_success(curve, 0.95) is None and cost_at_success(curve, 0.2) is None
     lines = {line.split(" (")[0]: line for line in verdict(points, "push", "0.5-0.5")}
-    assert set(lines) == {"RbSL pi_g alone", "WGCSL", "AM-lag", "GoFAR", "GCSL"}
+    assert set(lines) == {"WGCSL", "AM-lag", "GoFAR", "GCSL"}  # pi_g alone ends the curve (an infinite limit)
     assert "curve lies below it (cost 6.00 at success 0.500)" in lines["WGCSL"]
     assert "curve lies above it (cost 10.00 at success 0.650)" in lines["AM-lag"]
-    most = "more successful than every RbSL limit; RbSL's most successful (RbSL l=3: 0.700) is cheaper"
+    most = "more successful than all of RbSL's curve; RbSL's most successful (RbSL pi_g alone: 0.720) is cheaper"
     assert most in lines["GoFAR"]
-    assert "less successful than every RbSL limit" in lines["GCSL"] and lines["GCSL"].endswith("is costlier")
-    assert "more successful than every RbSL limit" in lines["RbSL pi_g alone"]
+    assert "less successful than all of RbSL's curve" in lines["GCSL"] and lines["GCSL"].endswith("is costlier")
+    # with pi_g on the curve, a point between l=3 and pi_g alone is interpolated towards pi_g
+    with_pi_g = rbsl_curve(points, "push", "0.5-0.5", with_pi_g=True)
+    assert cost_at_success(with_pi_g, 0.71) == pytest.approx(13.0)
 
 
 def test_tradeoff_reevaluates_final_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
