@@ -7,13 +7,14 @@ Update them with ``pytest tests/test_tui_snapshots.py --snapshot-update`` and lo
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from textual.widgets import Input, Select
+from textual.widgets import Input, Label, Select
 from tui_fixtures import make_datasets, make_gallery
 
 from rbsl_lab.tui.app import RbslApp
@@ -81,5 +82,13 @@ def test_new_run_form(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, snap_comp
         app.screen.query_one("#mixes", Input).value = "0.1-0.9,0.7-0.7"  # a mixture that does not sum to 1
         app.screen.query_one("#preset", Select).value = "smoke"
         await settled(pilot)
+        # the check runs in a worker per change: under load, wait for the last one's message
+        error = app.screen.query_one("#mixes-error", Label)
+        for _ in range(600):
+            if error.display:
+                break
+            await asyncio.sleep(0.05)
+            await settled(pilot)
+        assert error.display
 
     assert snap_compare(app, terminal_size=SIZE, run_before=form)
