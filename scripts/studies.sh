@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The studies of results/ (two runs at a time on 2 cores). Finished runs are skipped and killed
 # ones resumed, so any part can be rerun after a stop.
-#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|publish|all]   (default: runs/studies all)
+#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|alpha0|publish|all]
+#   (default: runs/studies all)
 # cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
 #           each checked against rbsl_lab/reference/small_datasets.sha256.
 # budget:   GCSL on expert data (1-0) at the small preset on all four tasks, 3 seeds, beside half
@@ -12,6 +13,8 @@
 #           pi_g alone, against the other algorithms (no retraining).
 # ablation_reach: RbSL on ReachObstacle 0-1 at the tiny preset with each part switched off
 #           alone (and pi_g alone for each), 3 seeds; WGCSL at the same budget as a reference.
+# alpha0:   RbSL without eq. 8's TD3+BC term (alpha 0) on the PickAndPlace 0.5-0.5 cell, where
+#           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
 #           study's tables and figures into results/<study>/.
 set -euo pipefail
@@ -50,8 +53,14 @@ if want ablation_reach; then
   $lab sweep --algos wgcsl --tasks reach --mixes 0-1 --seeds 0,1,2 --preset tiny --out "$root/ablation_reach/wgcsl_reference"
 fi
 
+if want alpha0; then
+  $lab sweep --algos rbsl --tasks pickandplace --mixes 0.5-0.5 --seeds "$seeds" --preset small --set alpha=0 \
+    --out "$root/figure3_alpha0"
+  $lab tradeoff "$root/figure3_alpha0" --limits 1.5 --episodes 100 --no-plot
+fi
+
 if want publish; then
-  for study in budget figure3 ablation_reach; do
+  for study in budget figure3 ablation_reach figure3_alpha0; do
     [ -d "$root/$study" ] || continue
     out="results/$study"
     rm -rf "$out"
