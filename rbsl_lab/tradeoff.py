@@ -7,8 +7,8 @@ return with some success. :func:`evaluate_limits` re-evaluates each RbSL run's f
 evaluation episodes for every setting, so the comparison is paired) and stores each result as
 ``<run>/tradeoff/<setting>.json``. :func:`tradeoff_points` averages them over seeds per
 (task, mixture), next to every other algorithm's final evaluation, and :func:`verdict` says
-whether RbSL's curve lies below another algorithm's point: lower cost return at that point's
-success.
+whether RbSL's curve lies below another algorithm's point: an RbSL setting at least as
+successful and cheaper.
 """
 
 from __future__ import annotations
@@ -161,59 +161,45 @@ def rbsl_curve(points: list[Point], task: str, mix: str, with_pi_g: bool = False
     return curve + [p for p in mine if _is_pi_g(p)] if with_pi_g and curve else curve
 
 
-def cost_at_success(curve: list[Point], success: float) -> float | None:
-    """RbSL's cost return at ``success``, linearly interpolated along its curve.
-
-    The curve's points are ordered by success (ties: lowest cost); ``None`` when ``success``
-    lies outside the curve's success range (no RbSL limit reaches it, or every limit exceeds it).
-    """
-    pts = sorted(((p.success, p.cost) for p in curve), key=lambda sc: (sc[0], sc[1]))
-    if not pts or success > pts[-1][0] + 1e-12 or success < pts[0][0] - 1e-12:
-        return None
-    xs = np.array([s for s, _ in pts])
-    ys = np.array([c for _, c in pts])
-    # np.interp needs increasing xs: of equal successes keep the cheapest
-    keep = np.concatenate([[True], np.diff(xs) > 1e-12])
-    if keep.sum() == 1:
-        return float(ys[keep][0])
-    return float(np.interp(success, xs[keep], ys[keep]))
+def cheapest_at_least_as_successful(curve: list[Point], success: float) -> Point | None:
+    """RbSL's cheapest setting whose success is at least ``success`` (``None`` when none reaches it)."""
+    able = [p for p in curve if p.success >= success - 1e-12]
+    return min(able, key=lambda p: (p.cost, -p.success)) if able else None
 
 
 def verdict(points: list[Point], task: str, mix: str) -> list[str]:
     """One line per other point of the cell: does RbSL's curve lie below it?
 
-    Below means: at that point's success rate, RbSL's interpolated cost return is lower. The
-    curve runs over the evaluated limits and ends in pi_g alone (an infinite limit). A point
-    more successful than every point of the curve, or less successful than all of them, is
-    compared with the nearest end of the curve and said so.
+    Below means: some RbSL setting (a limit, or pi_g alone: an infinite limit) is at least as
+    successful and cheaper (lower cost return). The curve need not be monotone in the limit,
+    so no interpolation: the line names the setting. A point more successful than every RbSL
+    setting is compared with RbSL's most successful one and said so.
     """
     curve = rbsl_curve(points, task, mix, with_pi_g=True)
     if not curve:
         return [f"{TASK_TITLES.get(task, task)} {mix}: no RbSL trade-off evaluations"]
     lines = []
     top = max(curve, key=lambda p: (p.success, -p.cost))
-    low = min(curve, key=lambda p: (p.success, p.cost))
     for p in points:
         if p.task != task or p.mix != mix or p in curve:
             continue
-        c = cost_at_success(curve, p.success)
-        if c is not None:
-            rel = "below" if c < p.cost else "above"
-            lines.append(
-                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): RbSL's curve lies {rel} it "
-                f"(cost {c:.2f} at success {p.success:.3f})"
-            )
-        elif p.success > top.success:
+        best = cheapest_at_least_as_successful(curve, p.success)
+        head = f"{p.label} ({p.success:.3f}, {p.cost:.2f}): "
+        if best is None:
             rel = "cheaper" if top.cost < p.cost else "costlier"
             lines.append(
-                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): more successful than all of RbSL's curve; "
-                f"RbSL's most successful ({top.label}: {top.success:.3f}) is {rel} ({top.cost:.2f})"
+                head + f"more successful than every RbSL setting; RbSL's most successful ({top.label}: "
+                f"{top.success:.3f}) is {rel} ({top.cost:.2f})"
+            )
+        elif best.cost < p.cost:
+            lines.append(
+                head + f"RbSL's curve lies below it: {best.label} is at least as successful ({best.success:.3f}) "
+                f"and cheaper ({best.cost:.2f})"
             )
         else:
-            rel = "dominates it" if low.cost < p.cost else "is costlier"
             lines.append(
-                f"{p.label} ({p.success:.3f}, {p.cost:.2f}): less successful than all of RbSL's curve; "
-                f"RbSL's least successful ({low.label}: {low.success:.3f}, {low.cost:.2f}) {rel}"
+                head + f"RbSL's curve lies above it: its cheapest setting at least as successful, {best.label} "
+                f"({best.success:.3f}), costs {best.cost:.2f}"
             )
     return lines
 

@@ -12,6 +12,7 @@ import pytest
 
 from rbsl_lab.cli import main
 from rbsl_lab.results import aggregate, collect, format_table, paper_cells, paper_table
+from rbsl_lab.tradeoff import Point
 
 PUBLISHED = Path(__file__).resolve().parents[1] / "results" / "readme" / "reach"
 
@@ -95,40 +96,42 @@ def test_paper_mixes_expand_to_the_14_cells_of_table_1(tmp_path: Path) -> None:
 # ---- trade-off over limits ------------------------------------------------------------------
 
 
-def _pt(algo: str, label: str, limit: float | None, success: float, cost: float) -> object:
-    from rbsl_lab.tradeoff import Point
-
+def _pt(algo: str, label: str, limit: float | None, success: float, cost: float) -> Point:
     return Point("push", "0.5-0.5", label, algo, limit, 3, success, 0.0, cost, 0.0, 0.1 if algo == "rbsl" else 0.0)
 
 
-def test_cost_at_success_interpolates_and_the_verdict_reads_it() -> None:
-    from rbsl_lab.tradeoff import Point, cost_at_success, rbsl_curve, verdict
+def test_the_verdict_names_a_dominating_setting() -> None:
+    from rbsl_lab.tradeoff import cheapest_at_least_as_successful, rbsl_curve, verdict
 
     points: list[Point] = [
-        _pt("rbsl", "RbSL l=0.5", 0.5, 0.40, 4.0),  # type: ignore[list-item]
-        _pt("rbsl", "RbSL l=1.5", 1.5, 0.60, 8.0),  # type: ignore[list-item]
-        _pt("rbsl", "RbSL l=3", 3.0, 0.70, 12.0),  # type: ignore[list-item]
-        _pt("rbsl", "RbSL pi_g alone", None, 0.72, 14.0),  # type: ignore[list-item]
-        _pt("wgcsl", "WGCSL", None, 0.50, 9.0),  # type: ignore[list-item]
-        _pt("amlag", "AM-lag", None, 0.65, 5.0),  # type: ignore[list-item]
-        _pt("gofar", "GoFAR", None, 0.90, 20.0),  # type: ignore[list-item]
-        _pt("gcsl", "GCSL", None, 0.10, 3.0),  # type: ignore[list-item]
+        _pt("rbsl", "RbSL l=0.5", 0.5, 0.40, 4.0),
+        _pt("rbsl", "RbSL l=1.5", 1.5, 0.60, 8.0),
+        _pt("rbsl", "RbSL l=3", 3.0, 0.70, 12.0),
+        _pt("rbsl", "RbSL pi_g alone", None, 0.66, 14.0),  # not monotone in the limit
+        _pt("wgcsl", "WGCSL", None, 0.50, 9.0),
+        _pt("amlag", "AM-lag", None, 0.65, 5.0),
+        _pt("gofar", "GoFAR", None, 0.90, 20.0),
+        _pt("gcsl", "GCSL", None, 0.10, 3.0),
     ]
     curve = rbsl_curve(points, "push", "0.5-0.5")
     assert [p.limit for p in curve] == [0.5, 1.5, 3.0]
-    assert cost_at_success(curve, 0.50) == pytest.approx(6.0)  # halfway from (0.4, 4) to (0.6, 8)
-    assert cost_at_success(curve, 0.65) == pytest.approx(10.0)
-    assert cost_at_success(curve, 0.95) is None and cost_at_success(curve, 0.2) is None
-    lines = {line.split(" (")[0]: line for line in verdict(points, "push", "0.5-0.5")}
-    assert set(lines) == {"WGCSL", "AM-lag", "GoFAR", "GCSL"}  # pi_g alone ends the curve (an infinite limit)
-    assert "curve lies below it (cost 6.00 at success 0.500)" in lines["WGCSL"]
-    assert "curve lies above it (cost 10.00 at success 0.650)" in lines["AM-lag"]
-    most = "more successful than all of RbSL's curve; RbSL's most successful (RbSL pi_g alone: 0.720) is cheaper"
-    assert most in lines["GoFAR"]
-    assert "less successful than all of RbSL's curve" in lines["GCSL"] and lines["GCSL"].endswith("is costlier")
-    # with pi_g on the curve, a point between l=3 and pi_g alone is interpolated towards pi_g
     with_pi_g = rbsl_curve(points, "push", "0.5-0.5", with_pi_g=True)
-    assert cost_at_success(with_pi_g, 0.71) == pytest.approx(13.0)
+    assert [p.label for p in with_pi_g][-1] == "RbSL pi_g alone"
+    best = cheapest_at_least_as_successful(with_pi_g, 0.50)
+    assert best is not None and best.label == "RbSL l=1.5"  # 0.60 >= 0.50 at 8.0, the cheapest such
+    found = cheapest_at_least_as_successful(with_pi_g, 0.65)
+    assert found is not None and found.label == "RbSL l=3"  # pi_g (0.66) is costlier than l=3 (0.70)
+    assert cheapest_at_least_as_successful(with_pi_g, 0.95) is None
+    lines = {line.split(" (")[0]: line for line in verdict(points, "push", "0.5-0.5")}
+    assert set(lines) == {"WGCSL", "AM-lag", "GoFAR", "GCSL"}  # pi_g alone is on the curve (an infinite limit)
+    assert lines["WGCSL"].endswith("below it: RbSL l=1.5 is at least as successful (0.600) and cheaper (8.00)")
+    assert lines["AM-lag"].endswith(
+        "above it: its cheapest setting at least as successful, RbSL l=3 (0.700), costs 12.00"
+    )
+    assert lines["GoFAR"].endswith(
+        "more successful than every RbSL setting; RbSL's most successful (RbSL l=3: 0.700) is cheaper (12.00)"
+    )
+    assert "above it: its cheapest setting at least as successful, RbSL l=0.5 (0.400), costs 4.00" in lines["GCSL"]
 
 
 def test_tradeoff_reevaluates_final_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
