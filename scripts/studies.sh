@@ -86,7 +86,7 @@ if want publish; then
   fi
   if [ -d results/figure3 ]; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
-    $lab plot results/figure3 --out results/figure3/plots --no-png
+    $lab plot results/figure3 --out results/figure3 --no-png
   fi
   if [ -d results/ablation_reach ]; then
     $py -c 'import sys; from pathlib import Path; from rbsl_lab.ablation import ablation_rows, to_markdown
