@@ -77,3 +77,38 @@ def test_published_tables_rebuild_from_the_committed_run_files(study: str) -> No
 
     root = Path(__file__).resolve().parents[1] / "results" / "readme" / study
     assert format_table(aggregate(collect(root))) == (root / "table.txt").read_text().rstrip("\n")
+
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+
+
+@pytest.mark.parametrize("study", ["budget", "figure3"])
+def test_study_tables_rebuild_from_the_committed_run_files(study: str) -> None:
+    """results/<study>/table.txt is what rbsl-lab table prints for the committed summaries."""
+    from rbsl_lab.results import collect
+
+    root = RESULTS / study
+    assert format_table(aggregate(collect(root))) == (root / "table.txt").read_text().rstrip("\n")
+
+
+def test_tradeoff_ablation_and_budget_tables_rebuild() -> None:
+    """The trade-off, ablation and budget tables of results/ from the committed files alone."""
+    import importlib.util
+
+    from rbsl_lab.ablation import ablation_rows
+    from rbsl_lab.ablation import to_markdown as ablation_markdown
+    from rbsl_lab.tradeoff import to_markdown as tradeoff_markdown
+    from rbsl_lab.tradeoff import tradeoff_points
+
+    figure3 = RESULTS / "figure3"
+    assert tradeoff_markdown(tradeoff_points(figure3)) == (figure3 / "tradeoff.md").read_text()
+    assert (
+        ablation_markdown(ablation_rows(RESULTS / "ablation_reach"))
+        == (RESULTS / "ablation_reach" / "ablation.md").read_text()
+    )
+    spec = importlib.util.spec_from_file_location("study_tables", RESULTS.parent / "scripts" / "study_tables.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    budget = RESULTS / "budget"
+    assert mod.budget(budget, budget / "cards") == (budget / "budget.md").read_text()
