@@ -158,7 +158,9 @@ def test_tradeoff_reevaluates_final_checkpoints(tmp_path: Path, capsys: pytest.C
     assert pi_g["limit"] is None and pi_g["metrics"]["eval/recovery_frac"] == 0.0
     assert "| RbSL l=0.5 | 1 |" in out and "| RbSL pi_g alone | 1 |" in out and "| WGCSL | 1 |" in out
     assert "- WGCSL (" in out
-    assert (tmp_path / "fig" / "tradeoff_limits.html").stat().st_size > 10_000
+    html = (tmp_path / "fig" / "tradeoff_limits.html").read_text()
+    assert 'src="plotly.min.js"' in html and "RbSL over limits l" in html and "RbSL pi_g alone" in html
+    assert (tmp_path / "fig" / "plotly.min.js").stat().st_size > 1_000_000  # offline: plotly.js beside it
     table = list(csv.DictReader((tmp_path / "fig" / "tradeoff.csv").open()))
     assert [r["label"] for r in table] == ["WGCSL", "RbSL l=0.5", "RbSL l=3", "RbSL pi_g alone"]
     # a second call re-uses the stored results (same episodes): the files are not rewritten
