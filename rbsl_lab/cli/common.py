@@ -37,6 +37,19 @@ def split_list(text: str) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
 
 
+def seed_list(text: str) -> list[int]:
+    """``--seeds``: comma-separated whole numbers, at least one."""
+    from rbsl_lab.errors import InvalidOptionError
+
+    try:
+        seeds = [int(s) for s in split_list(text)]
+    except ValueError:
+        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {text!r}") from None
+    if not seeds:
+        raise InvalidOptionError("--seeds names no seed")
+    return seeds
+
+
 def task_list(text: str) -> list[str]:
     """Comma-separated task names (or ``all``), each resolved to its canonical name."""
     from rbsl_lab.envs import TASKS, get_task

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rbsl_lab.cli.common import positive_int, split_list
+from rbsl_lab.cli.common import positive_int, seed_list, split_list
 
 if TYPE_CHECKING:
     from rbsl_lab.cli.common import Subparsers
@@ -85,15 +85,11 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
 
     from rbsl_lab.ablation import ablation_rows, plan_ablation, to_markdown
     from rbsl_lab.cli.common import parse_overrides
-    from rbsl_lab.errors import InvalidOptionError
     from rbsl_lab.runs import atomic_write_bytes
     from rbsl_lab.sweep import check_existing, run_sweep
     from rbsl_lab.tradeoff import evaluate_limits
 
-    try:
-        seeds = [int(s) for s in split_list(args.seeds)]
-    except ValueError:
-        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
+    seeds = seed_list(args.seeds)
     study = Path(args.study)
     names = split_list(args.only) if args.only else None
     items = plan_ablation(study, args.task, args.mix, seeds, args.preset, parse_overrides(args.set), names)

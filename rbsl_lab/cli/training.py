@@ -15,6 +15,7 @@ from rbsl_lab.cli.common import (
     parse_overrides,
     print_summary,
     seed_int,
+    seed_list,
     split_list,
 )
 
@@ -114,12 +115,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from rbsl_lab.results import aggregate, collect, format_table
     from rbsl_lab.sweep import RunOutcome, check_existing, plan, run_sweep
 
-    try:
-        seeds = [int(s) for s in split_list(args.seeds)]
-    except ValueError:
-        raise InvalidOptionError(f"--seeds expects comma-separated whole numbers, got {args.seeds!r}") from None
-    if not seeds:
-        raise InvalidOptionError("--seeds names no seed")
+    seeds = seed_list(args.seeds)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InvalidOptionError(f"--out {out}: is a file, not a folder for run directories")
