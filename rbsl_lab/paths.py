@@ -55,3 +55,14 @@ def check_file_target(path: Path, flag: str) -> None:
     if path.is_dir():
         raise InvalidOptionError(f"{flag} {path}: is a directory, not a file")
     check_folder_target(path.parent, flag, target=path)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (parents made)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -68,6 +68,7 @@ import torch
 
 from rbsl_lab.algos.config import TrainConfig
 from rbsl_lab.errors import RbslError
+from rbsl_lab.paths import atomic_write_bytes
 
 METRIC_KEYS: tuple[str, ...] = (
     "loss/actor",
@@ -110,17 +111,6 @@ class RunDirError(RbslError, ValueError):
 
 class RunCompleteError(RunDirError):
     """``--resume`` of a run that has finished (its ``summary.json`` exists)."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:

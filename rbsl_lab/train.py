@@ -33,6 +33,7 @@ from rbsl_lab.data.recovery import recovery_dataset, shape_costs
 from rbsl_lab.envs.tasks import get_task
 from rbsl_lab.errors import RbslError
 from rbsl_lab.evaluate import Evaluation, evaluate
+from rbsl_lab.paths import atomic_write_bytes
 from rbsl_lab.run_state import (
     CLAIM_LOCK,
     STATUS_FILE,
@@ -45,7 +46,6 @@ from rbsl_lab.run_state import (
 from rbsl_lab.runs import (
     RunCompleteError,
     RunDirError,
-    atomic_write_bytes,
     atomic_write_json,
     load_checkpoint,
     read_config,

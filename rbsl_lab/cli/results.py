@@ -64,7 +64,7 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
     text = to_markdown(points)
     print(text)
     if args.out:
-        from rbsl_lab.runs import atomic_write_bytes
+        from rbsl_lab.paths import atomic_write_bytes
 
         out = Path(args.out)
         atomic_write_bytes(out / "tradeoff.md", text.encode())
@@ -85,7 +85,7 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
 
     from rbsl_lab.ablation import ablation_rows, plan_ablation, to_markdown
     from rbsl_lab.cli.common import parse_overrides
-    from rbsl_lab.runs import atomic_write_bytes
+    from rbsl_lab.paths import atomic_write_bytes
     from rbsl_lab.sweep import check_existing, run_sweep
     from rbsl_lab.tradeoff import evaluate_limits
 

@@ -8,11 +8,11 @@ refuses to overwrite an existing file unless ``force``, and writes atomically (t
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from pathlib import Path
 
 from rbsl_lab.errors import RbslError
+from rbsl_lab.paths import atomic_write_bytes
 from rbsl_lab.viz.animation import Animation, animate
 from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
 from rbsl_lab.viz.commands import animation_commands
@@ -53,21 +53,6 @@ def check_output(out: Path, force: bool) -> str:
     return suffix
 
 
-def atomic_write(out: Path, data: bytes) -> None:
-    """Write through a temporary file and a rename, like :func:`rbsl_lab.runs.atomic_write_bytes`.
-
-    Kept here because :mod:`rbsl_lab.runs` imports torch, which a render does not need (it
-    would triple a render's start-up time).
-    """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def frame_count(episodes: list[Episode], suffix: str) -> int:
     """How many MuJoCo frames :func:`render_file` renders for ``suffix`` (0 for HTML)."""
     from rbsl_lab.viz.frames import strip_steps
@@ -100,7 +85,7 @@ def render_file(
     """
     suffix = check_output(out, force)
     if suffix == ".html":
-        atomic_write(out, page(animate(episodes), camera).encode("utf-8"))
+        atomic_write_bytes(out, page(animate(episodes), camera).encode("utf-8"))
     else:
         from rbsl_lab.viz.frames import gif_bytes, strip_png_bytes
 
@@ -108,5 +93,5 @@ def render_file(
             data = gif_bytes(episodes, camera, on_frame=on_frame)
         else:
             data = strip_png_bytes(episodes, camera, on_frame=on_frame)
-        atomic_write(out, data)
+        atomic_write_bytes(out, data)
     return out

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from rich.text import Text
@@ -14,6 +12,8 @@ from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Static
+
+from rbsl_lab.paths import atomic_write_bytes
 
 from ..model import RunRow
 from ..summary_table import HEADERS, SummaryRow, finished_runs, summary_rows, title, to_csv, to_markdown
@@ -32,14 +32,6 @@ class SummaryLoaded(Message):
     def __init__(self, rows: list[SummaryRow], which: str, error: str | None = None) -> None:
         super().__init__()
         self.rows, self.which, self.error = rows, which, error
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 class SummaryScreen(Screen[None]):
@@ -160,7 +152,7 @@ class SummaryScreen(Screen[None]):
             self.notify("nothing to export: no finished run yet", severity="warning")
             return
         path = self.rbsl.root / f"table_{self.which}.{suffix}"
-        write_atomic(path, text)
+        atomic_write_bytes(path, text.encode())
         self.notify(f"written: {path}")
 
     def action_export_markdown(self) -> None:

@@ -24,7 +24,7 @@ def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bo
     Returns:
         The files written.
     """
-    from rbsl_lab.viz.export import atomic_write as atomic_write_bytes
+    from rbsl_lab.paths import atomic_write_bytes
 
     atomic_write_bytes(out, fig.to_html(include_plotlyjs=plotlyjs, full_html=True).encode("utf-8"))
     if plotlyjs == "directory" and not (out.parent / "plotly.min.js").exists():
