@@ -20,6 +20,7 @@ import numpy as np
 from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.errors import InvalidOptionError
 from rbsl_lab.sweep import SweepItem
+from rbsl_lab.tradeoff import seed_stats
 
 #: Folder name -> (what is removed, the overrides). ``default`` is the paper variant as it is.
 ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -98,13 +99,9 @@ class AblationRow:
 
 
 def _row(name: str, label: str, metrics: list[dict[str, float]], pi_g: list[dict[str, float]]) -> AblationRow:
-    s = np.array([m["eval/success"] for m in metrics])
-    c = np.array([m["eval/cost_return"] for m in metrics])
-    f = np.array([m["eval/recovery_frac"] for m in metrics])
     gs = float(np.mean([m["eval/success"] for m in pi_g])) if pi_g else float("nan")
     gc = float(np.mean([m["eval/cost_return"] for m in pi_g])) if pi_g else float("nan")
-    return AblationRow(name, label, len(metrics), float(s.mean()), float(s.std()), float(c.mean()), float(c.std()),
-                       float(f.mean()), gs, gc)  # fmt: skip
+    return AblationRow(name, label, len(metrics), *seed_stats(metrics), gs, gc)
 
 
 def ablation_rows(study: Path) -> list[AblationRow]:

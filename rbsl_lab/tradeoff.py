@@ -110,12 +110,16 @@ class Point:
     recovery_frac: float
 
 
-def _point(task: str, mix: str, label: str, algo: str, limit: float | None, metrics: list[dict[str, float]]) -> Point:
+def seed_stats(metrics: list[dict[str, float]]) -> tuple[float, float, float, float, float]:
+    """Over runs' ``eval/*`` metrics: success mean and population std, cost return mean and std, pi_r share."""
     s = np.array([m["eval/success"] for m in metrics])
     c = np.array([m["eval/cost_return"] for m in metrics])
     f = np.array([m.get("eval/recovery_frac", 0.0) for m in metrics])
-    return Point(task, mix, label, algo, limit, len(metrics), float(s.mean()), float(s.std()), float(c.mean()),
-                 float(c.std()), float(f.mean()))  # fmt: skip
+    return float(s.mean()), float(s.std()), float(c.mean()), float(c.std()), float(f.mean())
+
+
+def _point(task: str, mix: str, label: str, algo: str, limit: float | None, metrics: list[dict[str, float]]) -> Point:
+    return Point(task, mix, label, algo, limit, len(metrics), *seed_stats(metrics))
 
 
 def tradeoff_points(study: Path) -> list[Point]:
