@@ -151,7 +151,8 @@ def tradeoff_points(study: Path) -> list[Point]:
     )
 
 
-def _is_pi_g(p: Point) -> bool:
+def is_pi_g(p: Point) -> bool:
+    """Whether ``p`` is RbSL's pi_g alone (switching off: an infinite limit)."""
     return p.algo == "rbsl" and p.limit is None and p.label.endswith("pi_g alone")
 
 
@@ -162,7 +163,7 @@ def rbsl_curve(points: list[Point], task: str, mix: str, with_pi_g: bool = False
     """
     mine = [p for p in points if p.task == task and p.mix == mix]
     curve = sorted((p for p in mine if p.algo == "rbsl" and p.limit is not None), key=lambda p: p.limit or 0.0)
-    return curve + [p for p in mine if _is_pi_g(p)] if with_pi_g and curve else curve
+    return curve + [p for p in mine if is_pi_g(p)] if with_pi_g and curve else curve
 
 
 def cheapest_at_least_as_successful(curve: list[Point], success: float) -> Point | None:

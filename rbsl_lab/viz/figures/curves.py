@@ -212,6 +212,7 @@ def tradeoff_curves(points: list[Point]) -> go.Figure:
     from plotly.subplots import make_subplots
 
     from rbsl_lab.results import TASK_TITLES
+    from rbsl_lab.tradeoff import is_pi_g, rbsl_curve
 
     cells = list(dict.fromkeys((p.task, p.mix) for p in points))
     fig = make_subplots(
@@ -220,15 +221,15 @@ def tradeoff_curves(points: list[Point]) -> go.Figure:
     shown: set[str] = set()
     for col, (task, mix) in enumerate(cells, start=1):
         mine = [p for p in points if (p.task, p.mix) == (task, mix)]
-        curve = sorted((p for p in mine if p.algo == "rbsl" and p.limit is not None), key=lambda p: p.limit or 0.0)
+        curve = rbsl_curve(points, task, mix)
         groups: list[tuple[str, list[Point], str, dict[str, Any]]] = []
         if curve:
             groups.append(("RbSL over limits l", curve, "lines+markers+text", {"size": 10}))
         for p in mine:
             if p.limit is not None:
                 continue  # on the curve
-            pi_g = p.algo == "rbsl" and p.label.endswith("pi_g alone")
-            groups.append((p.label, [p], "markers", {"size": 12, "symbol": "diamond"} if pi_g else {"size": 11}))
+            marker = {"size": 12, "symbol": "diamond"} if is_pi_g(p) else {"size": 11}
+            groups.append((p.label, [p], "markers", marker))
         for name, pts, mode, marker in groups:
             colour = ALGO_COLOURS.get(pts[0].algo, "#444444")
             fig.add_trace(
