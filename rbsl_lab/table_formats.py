@@ -93,7 +93,11 @@ def summary_rows(root: Path, which: str = "final") -> list[SummaryRow]:
 
     Unreadable summaries are left out (see :func:`finished_runs`).
     """
-    cells = aggregate(finished_runs(root)[0], which)
+    return marked_rows(aggregate(finished_runs(root)[0], which))
+
+
+def marked_rows(cells: list[Cell]) -> list[SummaryRow]:
+    """Cells as Table I rows, the paper's numbers beside and each block's best marked."""
     paper = paper_table()
     best_s: dict[tuple[str, str], float] = {}
     low_c: dict[tuple[str, str], float] = {}
@@ -221,16 +225,17 @@ def to_latex(rows: list[SummaryRow], which: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def render_table(root: Path, fmt: str = "text", which: str = "final") -> str:
-    """Table I over the finished runs below ``root`` in one of :data:`FORMATS`.
+def render_table(summaries: list[dict[str, Any]], fmt: str = "text", which: str = "final") -> str:
+    """Table I over run summaries (:func:`rbsl_lab.results.collect`) in one of :data:`FORMATS`.
 
     ``text`` is :func:`rbsl_lab.results.format_table` (every column, the paper's numbers
     beside); ``markdown`` and ``csv`` are :func:`to_markdown` and :func:`to_csv`; ``latex`` is
-    :func:`to_latex`. Unreadable summaries are left out of every format.
+    :func:`to_latex`.
     """
     if fmt not in FORMATS:
         raise ValueError(f"unknown table format {fmt!r}; valid: {', '.join(FORMATS)}")
+    cells = aggregate(summaries, which)
     if fmt == "text":
-        return format_table(aggregate(finished_runs(root)[0], which), which) + "\n"
-    rows = summary_rows(root, which)
+        return format_table(cells, which) + "\n"
+    rows = marked_rows(cells)
     return {"markdown": to_markdown, "csv": to_csv, "latex": to_latex}[fmt](rows, which)

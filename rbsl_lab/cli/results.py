@@ -24,7 +24,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     rows = collect(root)  # one line naming a damaged summary.json
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
-    sys.stdout.write(render_table(root, args.format, args.which))
+    sys.stdout.write(render_table(rows, args.format, args.which))
     return 0
 
 
