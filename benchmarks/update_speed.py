@@ -8,7 +8,9 @@ of the README's larger Push run: tiny with ``hidden=256``), ``paper`` (3 x 256, 
 both sides: the release's size). Paths, per size:
 
 * one thread: ``before`` (the code at ``--against``, default the last commit before the
-  bit-identical speed-ups), ``default`` (this tree: the same floats as ``before``), ``bf16``;
+  bit-identical speed-ups), ``heap_off`` (this tree with glibc's default heap,
+  ``RBSL_LAB_KEEP_HEAP=0``; see ``rbsl_lab/heap.py``), ``default`` (this tree: the same floats
+  as ``before``), ``bf16``;
 * two cores: ``before`` and ``default`` and ``bf16`` with two torch threads, then
   ``side_threads`` (one thread per side) and ``bf16+side_threads``.
 
@@ -43,9 +45,11 @@ SIZES: dict[str, tuple[str, dict[str, Any]]] = {
     "budget": ("tiny", {"hidden": 256}),
     "paper": ("paper", {}),
 }
-#: (label, source "before"/"new", torch threads, switches)
+#: (label, source "before"/"new", torch threads, switches); ``keep_heap`` is the environment's
+#: ``RBSL_LAB_KEEP_HEAP``, the others are config fields.
 PATHS: list[tuple[str, str, int, dict[str, bool]]] = [
     ("before", "before", 1, {}),
+    ("heap_off", "new", 1, {"keep_heap": False}),
     ("default", "new", 1, {}),
     ("bf16", "new", 1, {"bf16": True}),
     ("before", "before", 2, {}),
@@ -90,6 +94,7 @@ def measure_cell(algo: str, size: str, threads: int, switches: dict[str, Any], s
     from rbsl_lab.train import build
 
     preset, over = SIZES[size]
+    switches = {k: v for k, v in switches.items() if k != "keep_heap"}  # the environment's, not a field
     cfg = resolve_config(algo, "push", "0.5-0.5", preset=preset, threads=threads, **over, **switches)
     run = build(cfg, synthetic_push())
     torch.set_num_threads(threads)
@@ -129,6 +134,8 @@ def _before_tree(rev: str, into: Path) -> Path:
 def _run_cell(src: str, algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> float:
     cell = json.dumps([src, algo, size, threads, switches, seconds])
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+    if not switches.get("keep_heap", True):
+        env["RBSL_LAB_KEEP_HEAP"] = "0"
     proc = subprocess.run(
         [sys.executable, __file__, "--cell", cell], capture_output=True, text=True, env=env, check=False
     )

@@ -33,6 +33,7 @@ from rbsl_lab.data.recovery import recovery_dataset, shape_costs
 from rbsl_lab.envs.tasks import get_task
 from rbsl_lab.errors import RbslError
 from rbsl_lab.evaluate import Evaluation, evaluate
+from rbsl_lab.heap import keep_freed_memory
 from rbsl_lab.paths import atomic_write_bytes
 from rbsl_lab.run_state import (
     CLAIM_LOCK,
@@ -114,6 +115,7 @@ class _Run:
 
 def build(cfg: TrainConfig, ds: EpisodeDataset) -> _Run:
     """Networks, samplers and random states of a fresh run (deterministic in ``cfg.seed``)."""
+    keep_freed_memory()  # the allocator only: the same floats (rbsl_lab.heap)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     obs_norm = Normalizer.fit(torch.from_numpy(ds.o))

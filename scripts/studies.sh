@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The studies of results/ (two runs at a time on 2 cores). Finished runs are skipped and killed
 # ones resumed, so any part can be rerun after a stop.
-#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|alpha0|publish|all]
+#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|ablation_push|alpha0|publish|all]
 #   (default: runs/studies all)
 # cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
 #           each checked against rbsl_lab/reference/small_datasets.sha256.
@@ -13,6 +13,10 @@
 #           pi_g alone, against the other algorithms (no retraining).
 # ablation_reach: RbSL on ReachObstacle 0-1 at the tiny preset with each part switched off
 #           alone (and pi_g alone for each), 3 seeds; WGCSL at the same budget as a reference.
+# ablation_push: the same ablation on the PushObstacle 0.5-0.5 cell at the small preset, seeds
+#           $SEEDS (default 0); its default entry and WGCSL reference are figure3's runs (copied,
+#           the same configs), so figure3 comes first. The three entries where RbSL's pi_g differs
+#           from WGCSL (minus TD3+BC, minus the unsafe-ending rule, Polyak 0.9) are trained first.
 # alpha0:   RbSL without eq. 8's TD3+BC term (alpha 0) on the PickAndPlace 0.5-0.5 cell, where
 #           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
@@ -53,6 +57,18 @@ if want ablation_reach; then
   $lab sweep --algos wgcsl --tasks reach --mixes 0-1 --seeds 0,1,2 --preset tiny --out "$root/ablation_reach/wgcsl_reference"
 fi
 
+if want ablation_push; then
+  for s in ${seeds//,/ }; do
+    for pair in default/rbsl wgcsl_reference/wgcsl; do
+      dest="$root/ablation_push/${pair%/*}/${pair#*/}_push_0.5-0.5_s$s"
+      [ -d "$dest" ] || { mkdir -p "$(dirname "$dest")"; cp -r "$root/figure3/${pair#*/}_push_0.5-0.5_s$s" "$dest"; }
+    done
+  done
+  $lab ablation "$root/ablation_push" --task push --mix 0.5-0.5 --preset small --seeds "$seeds" \
+    --only default,minus_td3bc,minus_unsafe_end,polyak_0.9
+  $lab ablation "$root/ablation_push" --task push --mix 0.5-0.5 --preset small --seeds "$seeds"
+fi
+
 if want alpha0; then
   $lab sweep --algos rbsl --tasks pickandplace --mixes 0.5-0.5 --seeds "$seeds" --preset small --set alpha=0 \
     --out "$root/figure3_alpha0"
@@ -60,7 +76,7 @@ if want alpha0; then
 fi
 
 if want publish; then
-  for study in budget figure3 ablation_reach figure3_alpha0; do
+  for study in budget figure3 ablation_reach ablation_push figure3_alpha0; do
     [ -d "$root/$study" ] || continue
     out="results/$study"
     rm -rf "$out"
@@ -72,7 +88,7 @@ if want publish; then
       cp "$run"/config.json "$run"/summary.json "$run"/metrics.jsonl "$run"/status.json "$dest/"
       if [ -d "$run/tradeoff" ]; then cp -r "$run/tradeoff" "$dest/"; fi
     done < <(find "$root/$study" -name summary.json | sort)
-    if [ "$study" != ablation_reach ]; then  # one cell per folder there: its table is ablation.md
+    if [ "${study#ablation_}" = "$study" ]; then  # ablations: one cell per folder, their table is ablation.md
       $lab table "$out" > "$out/table.txt"
       $lab table "$out" --format markdown > "$out/table.md"
       $lab table "$out" --format csv > "$out/table.csv"
@@ -88,8 +104,9 @@ if want publish; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
     $lab plot results/figure3 --out results/figure3 --no-png
   fi
-  if [ -d results/ablation_reach ]; then
+  for study in ablation_reach ablation_push; do
+    [ -d "results/$study" ] || continue
     $py -c 'import sys; from pathlib import Path; from rbsl_lab.ablation import ablation_rows, to_markdown
-sys.stdout.write(to_markdown(ablation_rows(Path("results/ablation_reach"))))' > results/ablation_reach/ablation.md
-  fi
+sys.stdout.write(to_markdown(ablation_rows(Path(sys.argv[1]))))' "results/$study" > "results/$study/ablation.md"
+  done
 fi

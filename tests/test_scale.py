@@ -258,3 +258,38 @@ def test_missing_extras_are_one_clear_error_and_write_nothing(
     assert len(errors) == 3
     assert "rbsl_lab[tensorboard]" in errors[0] and "rbsl_lab[ray]" in errors[1] and "rbsl_lab[minari]" in errors[2]
     assert not (tmp_path / "m").exists() and not any((tmp_path / "grid").glob("*/metrics.jsonl"))
+
+
+# --- the kept heap (rbsl_lab.heap) -----------------------------------------------------------
+
+_FAULTS = """
+import json, resource, sys, torch
+from rbsl_lab.heap import keep_freed_memory
+kept = keep_freed_memory()
+def round_():  # an update's pattern: many blocks above glibc's 128 KiB threshold, all freed
+    xs = [torch.ones(256 * 1024) for _ in range(32)]  # 1 MiB each
+    del xs
+round_()
+f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(10):
+    round_()
+print(json.dumps([kept, (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0) / 10]))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt (Linux only)")
+def test_kept_heap_stops_the_page_faults_of_freed_blocks() -> None:
+    import os
+
+    runs = []
+    for keep in ("1", "0"):
+        env = {**os.environ, "RBSL_LAB_KEEP_HEAP": keep, "OMP_NUM_THREADS": "1"}
+        proc = subprocess.run([sys.executable, "-c", _FAULTS], capture_output=True, text=True, env=env, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        runs.append(json.loads(proc.stdout))
+    (kept, kept_faults), (off, off_faults) = runs
+    assert (kept, off) == (True, False)
+    # glibc's defaults trim the freed 32 MiB back to the kernel and fault fresh pages in every
+    # round (~1,700 faults a round here); the kept heap reuses its pages (~25)
+    assert kept_faults < 200
+    assert off_faults > 10 * kept_faults

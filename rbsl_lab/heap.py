@@ -1,0 +1,55 @@
+"""Keep freed memory in the process heap during training (glibc's ``mallopt``; same floats).
+
+At the paper's sizes (3 x 256, batch 512, 5,120 negative-action candidates per recovery
+update) many of an update's tensors are larger than glibc's mmap threshold (128 KiB at start,
+raised only when such a block is freed), and freed heap tops are trimmed back to the kernel.
+Every update then maps fresh pages and faults them in: ~108,000 minor page faults per RbSL
+cycle at the paper preset, about 600 with the heap kept. Measured paired on this machine
+(``benchmarks/update_speed.py``'s ``heap_off`` path), keeping it makes a paper-size RbSL
+update 1.12-1.20x faster on one thread; at tiny sizes every tensor already comes from the heap
+and nothing changes. The allocator never changes what is computed: runs stay bit-identical.
+
+``RBSL_LAB_KEEP_HEAP=0`` leaves glibc's defaults (the benchmark's comparison). Elsewhere than
+glibc (macOS, musl) :func:`keep_freed_memory` does nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import sys
+
+#: glibc's ``mallopt`` parameters (malloc.h).
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+#: Blocks up to this size come from the heap (glibc's largest allowed threshold on 64 bits).
+MMAP_THRESHOLD = 32 * 1024 * 1024
+#: Free heap top kept before trimming back to the kernel.
+TRIM_THRESHOLD = 1024 * 1024 * 1024
+
+_done = False
+
+
+def keep_freed_memory() -> bool:
+    """Raise glibc's mmap and trim thresholds once per process (a training run's start).
+
+    Returns:
+        Whether the thresholds are set (false off glibc, or with ``RBSL_LAB_KEEP_HEAP=0``).
+    """
+    global _done
+    if _done:
+        return True
+    if os.environ.get("RBSL_LAB_KEEP_HEAP", "1") == "0" or not sys.platform.startswith("linux"):
+        return False
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # not glibc
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    _done = bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return _done
