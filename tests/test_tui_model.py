@@ -98,3 +98,25 @@ def test_cli_tui_bad_flags_get_one_line(tmp_path: Path) -> None:
             [sys.executable, "-m", "rbsl_lab.cli", "tui", *args], capture_output=True, text=True, check=False
         )
         assert (proc.returncode, proc.stderr.strip().splitlines()) == (2, [message])
+
+
+def test_form_small_preset_needs_the_cached_datasets(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from rbsl_lab.data.cache import cache_dir
+    from rbsl_lab.tui.plan import FormValues, check_form
+
+    monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "cache"))
+    values = FormValues(algos="gcsl", tasks="push", mixes="1-0", seeds="0", preset="small")
+    checked = check_form(values, tmp_path / "runs")
+    assert checked.runs == []
+    assert "push_expert.npz, push_random.npz" in checked.errors["preset"]
+    assert "rbsl-lab datasets cache" in checked.errors["preset"]
+    folder = cache_dir()
+    folder.mkdir(parents=True)
+    for name in ("push_expert.npz", "push_random.npz"):
+        (folder / name).write_bytes(b"")  # present is enough here; training checks the bytes
+    checked = check_form(values, tmp_path / "runs")
+    assert checked.errors == {}
+    assert [r.argv[r.argv.index("--preset") + 1] for r in checked.runs] == ["small"]
+    # another folder given with --data-dir: the cache is not consulted
+    monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "empty"))
+    assert check_form(values, tmp_path / "runs", data_dir=tmp_path).errors == {}

@@ -30,7 +30,7 @@ class FormValues:
         tasks: Comma-separated tasks (or ``all``).
         mixes: Comma-separated expert-random mixtures.
         seeds: Comma-separated seeds.
-        preset: ``smoke``, ``tiny`` or ``paper``.
+        preset: ``smoke``, ``tiny``, ``small`` or ``paper``.
         variant: ``paper`` or ``release``.
         sets: ``FIELD=VALUE`` overrides separated by spaces (as ``--set`` takes them).
     """
@@ -133,6 +133,15 @@ def check_form(values: FormValues, root: Path, data_dir: Path | None = None) -> 
         out.errors["seeds"] = f"--seeds expects comma-separated whole numbers, got {values.seeds!r}"
     if values.preset not in PRESETS:
         out.errors["preset"] = f"unknown preset {values.preset!r}; valid: {', '.join(PRESETS)}"
+    elif values.preset == "small" and data_dir is None and tasks:
+        from rbsl_lab.data.cache import cache_dir, missing_datasets
+
+        missing = missing_datasets(tasks)
+        if missing:
+            out.errors["preset"] = (
+                f"small reads its larger datasets from the local cache {cache_dir()}, which lacks "
+                f"{', '.join(missing)}: build them with 'rbsl-lab datasets cache' (minutes per dataset)"
+            )
     if values.variant not in VARIANTS:
         out.errors["variant"] = f"unknown variant {values.variant!r}; valid: {', '.join(VARIANTS)}"
     overrides: dict[str, Any] = {}

@@ -75,6 +75,12 @@ def small_datasets(tasks: list[str] | None = None) -> list[CachedDataset]:
     return out
 
 
+def missing_datasets(tasks: list[str] | None = None, folder: Path | None = None) -> list[str]:
+    """File names of the ``small`` datasets of ``tasks`` not yet in ``folder`` (default :func:`cache_dir`)."""
+    folder = folder or cache_dir()
+    return [item.name for item in small_datasets(tasks) if not (folder / item.name).exists()]
+
+
 def file_sha256(path: Path) -> str:
     """The hex SHA-256 of a file."""
     h = hashlib.sha256()

@@ -82,7 +82,12 @@ class NewRunScreen(Screen[None]):
         with Horizontal(classes="field"):
             yield Label("preset", classes="name")
             yield Select(
-                [("smoke (seconds)", "smoke"), ("tiny (a minute or two)", "tiny"), ("paper (hours)", "paper")],
+                [
+                    ("smoke (seconds)", "smoke"),
+                    ("tiny (a minute or two)", "tiny"),
+                    ("small (~10 min a run; learns every task)", "small"),
+                    ("paper (hours)", "paper"),
+                ],
                 value=self.initial.preset, allow_blank=False, id="preset",
             )  # fmt: skip
             yield Label("variant", classes="name short")
