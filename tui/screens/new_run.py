@@ -85,7 +85,7 @@ class NewRunScreen(Screen[None]):
                 [
                     ("smoke (seconds)", "smoke"),
                     ("tiny (a minute or two)", "tiny"),
-                    ("small (~10 min a run; learns every task)", "small"),
+                    ("small (~10 min a run)", "small"),
                     ("paper (hours)", "paper"),
                 ],
                 value=self.initial.preset, allow_blank=False, id="preset",
