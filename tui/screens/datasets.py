@@ -14,7 +14,9 @@ from textual.containers import Horizontal, VerticalScroll
 from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import DataTable, Footer, Header, Static
+from textual.widgets import DataTable, Header, Static
+
+from ..widgets.footer import KeysFooter
 
 if TYPE_CHECKING:
     from ..app import RbslApp
@@ -88,7 +90,7 @@ class DatasetsScreen(Screen[None]):
             yield DataTable(id="datasets", cursor_type="row", zebra_stripes=True)
             with VerticalScroll(id="cardbox"):
                 yield Static(id="card")
-        yield Footer()
+        yield KeysFooter()
 
     def on_mount(self) -> None:
         """Columns, then the listing."""

@@ -12,9 +12,10 @@ from textual.containers import Horizontal, VerticalScroll
 from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import Button, Footer, Header, Input, Label, Select, Static
+from textual.widgets import Button, Header, Input, Label, Select, Static
 
 from ..plan import Checked, FormValues, check_form
+from ..widgets.footer import KeysFooter
 from .compact import apply_compact
 
 if TYPE_CHECKING:
@@ -76,7 +77,7 @@ class NewRunScreen(Screen[None]):
             with Horizontal(id="buttons"):
                 yield Button("Launch (ctrl+l)", id="launch", variant="primary")
                 yield Button("Back (esc)", id="back")
-        yield Footer()
+        yield KeysFooter()
 
     def _selects(self) -> ComposeResult:
         with Horizontal(classes="field"):

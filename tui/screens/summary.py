@@ -11,12 +11,13 @@ from textual.binding import Binding, BindingType
 from textual.events import Resize
 from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import DataTable, Footer, Header, Static
+from textual.widgets import DataTable, Header, Static
 
 from rbsl_lab.paths import atomic_write_bytes
 
 from ..model import RunRow
 from ..summary_table import HEADERS, SummaryRow, finished_runs, summary_rows, title, to_csv, to_markdown
+from ..widgets.footer import KeysFooter
 
 #: Narrow terminals: task and mixture in one column, the variant as a mark, no pi_r share.
 NARROW: tuple[str, ...] = ("task, mix", "algo", "seeds", "success", "cost return", "paper s.", "paper c.")
@@ -63,7 +64,7 @@ class SummaryScreen(Screen[None]):
         yield Static(id="which")
         yield DataTable(id="table", cursor_type="row", zebra_stripes=True)
         yield Static(id="legend")
-        yield Footer()
+        yield KeysFooter()
 
     def on_mount(self) -> None:
         """Columns for the width, then the first read."""
