@@ -15,4 +15,4 @@ def run_app(root: Path, refresh_interval: float = 1.0, limit: int | None = None,
     """Run the app on ``root`` until the user quits."""
     from .app import RbslApp
 
-    RbslApp(root, refresh_interval, limit, data_dir).run()
+    RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True).run()

@@ -7,12 +7,13 @@ that starts runs as subprocesses, and a timer that refreshes everything; each sc
 
 from __future__ import annotations
 
+import gc
 import signal
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from textual import work
 from textual.app import App, SystemCommand
@@ -28,6 +29,9 @@ from .model import RunRow, RunScanner
 from .screens.dialogs import QuitScreen
 from .screens.help import HelpScreen
 from .screens.runs import RunsScreen
+
+if TYPE_CHECKING:
+    from .screens.detail import DetailScreen
 
 
 @dataclass
@@ -89,6 +93,10 @@ class RbslApp(App[None]):
         refresh_interval: Seconds between rescans of the root (tests use a short one).
         limit: Runs at once (default: the machine's cores).
         data_dir: ``--data-dir`` for the runs it starts (default: the shipped datasets).
+        freeze_gc: Once the warm-up has imported torch, move every object there is out of the
+            garbage collector's sight (``gc.freeze``): a full collection then looks at the few
+            objects made since, not at ~200 000 long-lived ones (~250 ms, now and then, in the
+            middle of a key press). For the ``rbsl-lab tui`` process, which is the app's own.
     """
 
     CSS_PATH = "app.tcss"
@@ -107,8 +115,11 @@ class RbslApp(App[None]):
         refresh_interval: float = 1.0,
         limit: int | None = None,
         data_dir: Path | None = None,
+        *,
+        freeze_gc: bool = False,
     ) -> None:
         super().__init__()
+        self.freeze_gc = freeze_gc
         self.root = root
         self.refresh_interval = refresh_interval
         self.data_dir = data_dir
@@ -119,6 +130,7 @@ class RbslApp(App[None]):
         self.sub_title = str(root)
         #: Set while quitting waits for starting runs to take their directories (ctrl+q again: stop now).
         self.stopping: threading.Event | None = None
+        self._detail: DetailScreen | None = None
 
     def on_mount(self) -> None:
         """Show the runs, then keep them fresh."""
@@ -132,6 +144,9 @@ class RbslApp(App[None]):
         """Import the library's config rules (torch) off the UI loop, before the form needs them."""
         import rbsl_lab.algos.config
         import rbsl_lab.sweep  # noqa: F401
+
+        if self.freeze_gc:
+            gc.freeze()  # no collect first: that alone would hold the UI for ~250 ms
 
     def refresh_runs(self) -> None:
         """Rescan the root in a thread (a scan still in progress is left to finish)."""
@@ -149,6 +164,8 @@ class RbslApp(App[None]):
         started = self.launcher.pump(elsewhere)
         self.rows = merge_jobs(message.rows, self.launcher, self.root)
         self.scans += 1
+        if self.scans == 1:
+            self.set_timer(0.3, self._prepare_detail)  # once the first table is painted
         for screen in self.screen_stack:
             updated = getattr(screen, "runs_updated", None)
             if updated is not None:
@@ -158,6 +175,42 @@ class RbslApp(App[None]):
                     pass
         if started:
             self.set_timer(0.05, self.refresh_runs)
+
+    def detail_screen(self) -> DetailScreen:
+        """The run screen: built on first use and installed, so closing it keeps it for the next run."""
+        from .screens.detail import DetailScreen
+
+        if self._detail is None:
+            self._detail = DetailScreen()
+            self.install_screen(self._detail, "detail")
+        return self._detail
+
+    def _prepare_detail(self) -> None:
+        """Build the run screen while the user reads the table, so that even the first open is quick.
+
+        Composing its ~40 widgets and reading its CSS (which restyles the whole app) takes a few
+        hundred ms; pushing a screen that already runs only shows it. These are the two steps of
+        Textual's ``push_screen`` that build a screen (``_load_screen_css``, ``_register``); a
+        Textual without them leaves the building to the first open.
+        """
+        screen = self.detail_screen()
+        load_css = getattr(self, "_load_screen_css", None)
+        register = getattr(self, "_register", None)
+        if screen.is_attached or load_css is None or register is None:  # built already
+            return
+        load_css(screen)
+        register(self, screen)
+
+    def open_run(self, run_dir: Path) -> None:
+        """Show a run on the run screen (one screen, reused: composing and styling it anew is slow)."""
+        screen = self.detail_screen()
+        if screen in self.screen_stack:  # open from the palette while it is shown: show the run there
+            while self.screen is not screen:
+                self.pop_screen()
+            screen.show_run(run_dir)
+            return
+        screen.show_run(run_dir)
+        self.push_screen(screen)
 
     def row(self, path: Path) -> RunRow | None:
         """The latest row of a run directory."""

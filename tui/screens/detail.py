@@ -2,6 +2,9 @@
 
 Actions: cancel, resume, evaluate (``rbsl-lab eval``, with another limit) and render the 3-D
 rollout (``rbsl-lab render``); both commands run as subprocesses, never on the UI loop.
+
+The app builds this screen once and shows every run in it (:meth:`DetailScreen.show_run`):
+composing and styling its widgets anew took longer than a key press may.
 """
 
 from __future__ import annotations
@@ -18,14 +21,15 @@ from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.events import Resize
+from textual.events import Resize, ScreenResume
 from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import DataTable, Footer, Header, Static, TabbedContent, TabPane
+from textual.widgets import DataTable, Header, Static, TabbedContent, TabPane
 
 from ..launcher import log_path
 from ..model import RunRow, format_elapsed
 from ..widgets.chart import HLine, LineChart, Series
+from ..widgets.footer import KeysFooter
 from .compact import apply_compact
 from .dialogs import EvalRequest, EvalScreen
 from .runs import STATE_STYLES, progress_text
@@ -46,6 +50,7 @@ class Loaded(Message):
     error: str | None = None
     algo: str = ""
     limit: float | None = None
+    run_dir: Path | None = None
 
 
 @dataclass
@@ -54,6 +59,7 @@ class ActionDone(Message):
 
     text: Text
     pending: Text
+    run_dir: Path
 
 
 def read_log(root: Path, run_dir: Path, lines: int = LOG_LINES) -> str:
@@ -97,17 +103,21 @@ def load_run(root: Path, run_dir: Path) -> Loaded:
         cfg = read_config(run_dir)
         points = learning_curve(run_dir)
     except (RbslError, OSError, ValueError, KeyError) as exc:
-        return Loaded(log=log, error=str(exc))
+        return Loaded(log=log, error=str(exc), run_dir=run_dir)
     try:
         base = resolve_config(cfg.algo, cfg.task, cfg.mix, cfg.seed, cfg.preset, cfg.variant).to_dict()
     except RbslError:
         base = {}
     rows = [(k, json.dumps(v), base.get(k, v) != v) for k, v in cfg.to_dict().items()]
-    return Loaded(points, rows, log, None, cfg.algo, cfg.cost_limit)
+    return Loaded(points, rows, log, None, cfg.algo, cfg.cost_limit, run_dir)
 
 
 class DetailScreen(Screen[None]):
-    """One run, refreshed as it trains."""
+    """One run, refreshed as it trains; built once, then shown for each run opened.
+
+    Args:
+        run_dir: The run to show first (or none yet: :meth:`show_run` names it).
+    """
 
     CSS_PATH = "detail.tcss"
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -121,12 +131,15 @@ class DetailScreen(Screen[None]):
         Binding("v", "render", "3-D"),
     ]
 
-    def __init__(self, run_dir: Path) -> None:
+    def __init__(self, run_dir: Path | None = None) -> None:
         super().__init__()
         self.run_dir = run_dir
         self._row: RunRow | None = None
         self._loaded: Loaded | None = None
-        self._results: list[Text] = []
+        #: Outcomes of evaluations and renders, by run (they outlive the screen showing another run).
+        self._results: dict[Path, list[Text]] = {}
+        self._results_text: Text | None = None
+        self._ready = False
 
     @property
     def rbsl(self) -> RbslApp:
@@ -148,7 +161,7 @@ class DetailScreen(Screen[None]):
                 yield DataTable(id="cfg", cursor_type="row", zebra_stripes=True)
             with TabPane("Log (3)", id="log"), VerticalScroll(id="logscroll"):
                 yield Static(id="logtext", markup=False)
-        yield Footer()
+        yield KeysFooter()
 
     def on_mount(self) -> None:
         """Columns, the first read, and the title."""
@@ -160,7 +173,44 @@ class DetailScreen(Screen[None]):
         cfg.add_column("value", key="value")
         cfg.add_column("", key="mark")
         apply_compact(self, self.app.size.height)
+        self._ready = True
         self.runs_updated(self.rbsl.rows)
+
+    def show_run(self, run_dir: Path) -> None:
+        """Show ``run_dir`` from now on, as a newly built screen would: nothing of the last run stays.
+
+        The curves tab in front, empty charts and tables until the load worker has read the run,
+        the focus where a new screen puts it; called before the screen is pushed, so its first
+        frame already names the new run.
+        """
+        self.run_dir = run_dir
+        self._row = None
+        self._loaded = None
+        if not self._ready:  # still composing: on_mount shows it
+            return
+        self.query_one(TabbedContent).active = "curves"
+        self.query_one("#shares", LineChart).set_data([])
+        self.query_one("#costs", LineChart).set_data([])
+        self.query_one("#evals", DataTable).clear()
+        self.query_one("#cfg", DataTable).clear()
+        self.query_one("#logtext", Static).update("")
+        self.query_one("#logscroll", VerticalScroll).scroll_home(animate=False, immediate=True)
+        self._show_results()
+        auto = self.app.AUTO_FOCUS if self.AUTO_FOCUS is None else self.AUTO_FOCUS
+        first = next((w for w in self.query(auto) if w.focusable), None) if auto else None
+        if self.focused is not first:  # where a new screen's focus goes (moving it restyles)
+            self.set_focus(first, scroll_visible=False)
+        apply_compact(self, self.app.size.height)  # the terminal may have been resized meanwhile
+        self.runs_updated(self.rbsl.rows)
+
+    def on_screen_resume(self, event: ScreenResume) -> None:
+        """Shown again: its styles are current, so Textual need not restyle every widget (~20 ms).
+
+        Textual restyles a pushed screen in case something changed while it was hidden; a theme
+        or CSS change restyles every screen the app holds, this one included, and returning to
+        a screen (popping the one above) skips the restyle the same way.
+        """
+        event.refresh_styles = False
 
     def on_resize(self, event: Resize) -> None:
         """Fewer evaluation rows on a small terminal, so the curves keep their height."""
@@ -168,15 +218,17 @@ class DetailScreen(Screen[None]):
 
     def runs_updated(self, rows: list[RunRow]) -> None:
         """Reload when the run's row changed (a new evaluation, another state)."""
+        if self.run_dir is None or not self._ready:
+            return
         row = next((r for r in rows if r.path == self.run_dir), None)
         if row != self._row or self._loaded is None:
             self._row = row
-            self._read_run()
+            self._read_run(self.run_dir)
         self._update_title()
 
     @work(thread=True, exclusive=True, group="load", exit_on_error=False)
-    def _read_run(self) -> None:
-        self.post_message(load_run(self.rbsl.root, self.run_dir))
+    def _read_run(self, run_dir: Path) -> None:
+        self.post_message(load_run(self.rbsl.root, run_dir))
 
     def _update_title(self) -> None:
         row = self._row
@@ -193,10 +245,10 @@ class DetailScreen(Screen[None]):
         title.update(t)
 
     def on_loaded(self, message: Loaded) -> None:
-        """Charts, evaluations, config and log from a fresh read."""
+        """Charts, evaluations, config and log from a fresh read (of the run shown now)."""
+        if message.run_dir != self.run_dir:  # read for the run shown before
+            return
         self._loaded = message
-        if message.error:
-            self.query_one("#results", Static).update(Text(message.error, style="red"))
         pts = message.points
         xs = tuple(float(p["cycle"]) for p in pts)
 
@@ -236,10 +288,16 @@ class DetailScreen(Screen[None]):
         self._show_results()
 
     def _show_results(self) -> None:
-        if self._results:
-            out = Text()
-            for i, r in enumerate(self._results[-4:]):
+        """The run's last four evaluation or render outcomes, else its read error, else nothing."""
+        results = self._results.get(self.run_dir, []) if self.run_dir is not None else []
+        out = Text()
+        if results:
+            for i, r in enumerate(results[-4:]):
                 out.append("\n" if i else "").append_text(r)
+        elif self._loaded is not None and self._loaded.error:
+            out = Text(self._loaded.error, style="red")
+        if out != self._results_text:  # a new text may change the height: re-lay out only then
+            self._results_text = out
             self.query_one("#results", Static).update(out)
 
     def action_tab(self, tab: str) -> None:
@@ -258,7 +316,10 @@ class DetailScreen(Screen[None]):
 
     def action_evaluate(self) -> None:
         """Ask for episodes and a limit, then run ``rbsl-lab eval`` in the background."""
-        if not (self.run_dir / "checkpoints" / "latest.pt").exists():
+        run_dir = self.run_dir
+        if run_dir is None:
+            return
+        if not (run_dir / "checkpoints" / "latest.pt").exists():
             self.notify("no checkpoint yet: evaluate after the first periodic evaluation", severity="warning")
             return
         loaded = self._loaded
@@ -266,19 +327,20 @@ class DetailScreen(Screen[None]):
 
         def chosen(req: EvalRequest | None) -> None:
             if req is not None:
-                self._evaluate(req, self._note(Text(f"evaluating {req.episodes} episodes per checkpoint…", "yellow")))
+                note = Text(f"evaluating {req.episodes} episodes per checkpoint…", "yellow")
+                self._evaluate(run_dir, req, self._note(run_dir, note))
 
         self.app.push_screen(EvalScreen(limit, loaded is not None and loaded.algo == "rbsl"), chosen)
 
-    def _note(self, text: Text) -> Text:
-        self._results.append(text)
+    def _note(self, run_dir: Path, text: Text) -> Text:
+        self._results.setdefault(run_dir, []).append(text)
         self._show_results()
         self.action_tab("curves")
         return text
 
     @work(thread=True, group="actions", exit_on_error=False)
-    def _evaluate(self, req: EvalRequest, pending: Text) -> None:
-        argv = ["eval", str(self.run_dir), "--episodes", str(req.episodes), "--json"]
+    def _evaluate(self, run_dir: Path, req: EvalRequest, pending: Text) -> None:
+        argv = ["eval", str(run_dir), "--episodes", str(req.episodes), "--json"]
         if req.limit is not None:
             argv += ["--limit", f"{req.limit:g}"]
         if req.no_recovery:
@@ -287,7 +349,7 @@ class DetailScreen(Screen[None]):
         label = f"eval {req.episodes} ep" + (f", l={req.limit:g}" if req.limit is not None else "")
         label += ", pi_g only" if req.no_recovery else ""
         if proc.returncode != 0:
-            self.post_message(ActionDone(Text(f"{label}: {_last_line(proc)}", style="red"), pending))
+            self.post_message(ActionDone(Text(f"{label}: {_last_line(proc)}", style="red"), pending, run_dir))
             return
         results = json.loads(proc.stdout)
         text = Text(label + ":", style="bold")
@@ -302,26 +364,29 @@ class DetailScreen(Screen[None]):
                 f"\n  {name} (cycle {res['cycle']}): success {res['eval/success']:.3f}  "
                 f"cost return {res['eval/cost_return']:.2f}  pi_r share {res.get('eval/recovery_frac', 0.0):.3f}"
             )
-        self.post_message(ActionDone(text, pending))
+        self.post_message(ActionDone(text, pending, run_dir))
 
     def action_render(self) -> None:
         """Render the final evaluation's episodes 0 and 3 as a 3-D HTML page (``rbsl-lab render``)."""
-        self._render_html(self._note(Text("rendering the 3-D rollout…", style="yellow")))
+        run_dir = self.run_dir
+        if run_dir is not None:
+            self._render_html(run_dir, self._note(run_dir, Text("rendering the 3-D rollout…", style="yellow")))
 
     @work(thread=True, group="actions", exit_on_error=False)
-    def _render_html(self, pending: Text) -> None:
-        out = self.run_dir / "renders" / "final.html"
-        argv = ["render", str(self.run_dir), "--which", "final", "--episodes", "0,3", "--out", str(out), "--force"]
+    def _render_html(self, run_dir: Path, pending: Text) -> None:
+        out = run_dir / "renders" / "final.html"
+        argv = ["render", str(run_dir), "--which", "final", "--episodes", "0,3", "--out", str(out), "--force"]
         proc = _cli(argv)  # --force: pressing v again renders the page anew
         if proc.returncode != 0:
-            self.post_message(ActionDone(Text(f"render: {_last_line(proc)}", style="red"), pending))
+            self.post_message(ActionDone(Text(f"render: {_last_line(proc)}", style="red"), pending, run_dir))
         else:
             written = Text(f"3-D rollout written: {out}  (open it in a browser)", style="green")
-            self.post_message(ActionDone(written, pending))
+            self.post_message(ActionDone(written, pending, run_dir))
 
     def on_action_done(self, message: ActionDone) -> None:
-        """Show an evaluation's or a render's outcome."""
-        self._results = [r for r in self._results if r is not message.pending] + [message.text]
+        """Show an evaluation's or a render's outcome (kept with its run, shown when that run is)."""
+        results = self._results.get(message.run_dir, [])
+        self._results[message.run_dir] = [r for r in results if r is not message.pending] + [message.text]
         self._show_results()
         self.notify(message.text.plain.splitlines()[0][:200])
 

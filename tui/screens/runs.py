@@ -11,10 +11,11 @@ from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
 from textual.events import Resize
 from textual.screen import Screen
-from textual.widgets import DataTable, Footer, Header, Input, Select, Static
+from textual.widgets import DataTable, Header, Input, Select, Static
 from textual.widgets.data_table import ColumnKey
 
 from ..model import SORT_KEYS, RunRow, filter_rows, format_elapsed
+from ..widgets.footer import KeysFooter
 from .compact import apply_compact
 
 if TYPE_CHECKING:
@@ -118,7 +119,7 @@ class RunsScreen(Screen[None]):
         yield DataTable(id="runs", cursor_type="row", zebra_stripes=True)
         yield Static(id="info")
         yield Static(id="counts")
-        yield Footer()
+        yield KeysFooter()
 
     def on_mount(self) -> None:
         """Columns for the current width, then the rows the app has."""
@@ -310,11 +311,9 @@ class RunsScreen(Screen[None]):
 
     def action_open_run(self) -> None:
         """Open the highlighted run."""
-        from .detail import DetailScreen
-
         row = self.current()
         if row is not None:
-            self.app.push_screen(DetailScreen(row.path))
+            self.rbsl.open_run(row.path)
 
     def action_cancel_run(self) -> None:
         """Cancel the highlighted run."""
