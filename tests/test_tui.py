@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import csv
+import gc
 import io
 import json
 import subprocess
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import pytest
 from textual.pilot import Pilot
-from textual.widgets import Button, DataTable, Input, Label, Select, Static
+from textual.widgets import Button, DataTable, Input, Label, Select, Static, TabbedContent
 from textual.worker import WorkerCancelled
 from tui_fixtures import make_datasets, make_gallery, make_run
 
@@ -27,7 +28,7 @@ from rbsl_lab.train import train
 from rbsl_lab.tui.app import RbslApp
 from rbsl_lab.tui.launcher import Launcher
 from rbsl_lab.tui.screens.datasets import DatasetsScreen
-from rbsl_lab.tui.screens.detail import DetailScreen
+from rbsl_lab.tui.screens.detail import DetailScreen, load_run
 from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
 from rbsl_lab.tui.screens.help import HelpScreen
 from rbsl_lab.tui.screens.new_run import NewRunScreen
@@ -414,6 +415,113 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
             assert last.startswith("3-D rollout written:") and (tmp_path / "r" / "renders" / "final.html").exists()
         else:
             assert last.startswith("render: rbsl-lab: error: argument command: invalid choice: 'render'")
+
+
+def footer_keys(app: RbslApp) -> list[str]:
+    return [str(getattr(key, "description", "")) for key in app.screen.query("FooterKey")]  # Textual's own type
+
+
+async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        detail = app.detail_screen()
+        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built before the first open
+        table = app.screen.query_one("#runs", DataTable)
+        runs_keys = footer_keys(app)
+        assert runs_keys[:5] == ["New", "Cancel", "Resume", "Summary", "Data"]
+
+        async def open_run(key: str) -> DetailScreen:
+            table.move_cursor(row=table_keys(app).index(key))
+            await pilot.press("enter")
+            await settle(pilot)
+            assert app.screen is detail and [type(s) for s in app.screen_stack[1:]] == [RunsScreen, DetailScreen]
+            return detail
+
+        def shown(screen: DetailScreen) -> tuple[str, dict[str, str], tuple[float, ...], list[str], str]:
+            cfg = screen.query_one("#cfg", DataTable)
+            config = {str(cfg.get_row_at(i)[0]): str(cfg.get_row_at(i)[1]) for i in range(cfg.row_count)}
+            shares = screen.query_one("#shares", LineChart)
+            return (
+                str(screen.query_one("#runhead", Static).render()).split()[0], config,
+                screen.query_one("#costs", LineChart).series[0].ys, [s.name for s in shares.series],
+                str(screen.query_one("#results", Static).render()),
+            )  # fmt: skip
+
+        from rbsl_lab.results import learning_curve
+
+        def costs(key: str) -> tuple[float, ...]:
+            return tuple(p["eval/cost_return"] for p in learning_curve(tmp_path / key))
+
+        screen = await open_run("rbsl_reach_0.1-0.9_s0")
+        assert footer_keys(app)[:5] == ["Back", "Cancel", "Resume", "Eval", "3-D"]
+        key, config, ys, names, results = shown(screen)
+        assert (key, config["algo"], config["seed"]) == ("rbsl_reach_0.1-0.9_s0", '"rbsl"', "0")
+        assert ys == costs("rbsl_reach_0.1-0.9_s0") == (8.0, 5.0, 3.5)
+        assert names == ["success", "progress", "pi_r share"] and results == ""
+        await pilot.press("3")  # the log tab in front, then back to the table
+        assert screen.query_one(TabbedContent).active == "log"
+        await pilot.press("escape")
+        await settle(pilot)
+        assert isinstance(app.screen, RunsScreen) and footer_keys(app) == runs_keys
+
+        screen = await open_run("wgcsl_reach_0.1-0.9_s1")  # the same screen, showing the other run only
+        assert screen.query_one(TabbedContent).active == "curves"
+        key, config, ys, names, results = shown(screen)
+        assert (key, config["algo"], config["seed"]) == ("wgcsl_reach_0.1-0.9_s1", '"wgcsl"', "1")
+        assert ys == costs("wgcsl_reach_0.1-0.9_s1") == (11.0, 10.0, 10.6)
+        assert names == ["success", "progress"]
+        assert "wgcsl_reach_0.1-0.9_s1/metrics.jsonl" in str(screen.query_one("#logtext", Static).render())
+        # a read of another run that lands late (the worker of the run shown before) is dropped
+        screen.post_message(load_run(tmp_path, tmp_path / "rbsl_reach_0.1-0.9_s1"))
+        await settle(pilot)
+        assert shown(screen)[:3] == (key, config, ys)
+        await pilot.press("escape")
+
+        screen = await open_run("broken_run")
+        assert "not a valid run config" in shown(screen)[4]
+        assert screen.query_one("#evals", DataTable).row_count == 0 and shown(screen)[2] == ()
+        await pilot.press("escape")
+        screen = await open_run("rbsl_reach_0.1-0.9_s1")
+        key, config, ys, names, results = shown(screen)
+        assert (key, ys, results) == ("rbsl_reach_0.1-0.9_s1", costs("rbsl_reach_0.1-0.9_s1"), "")
+        # opening a run while the run screen is shown (the palette's "Open run") shows it there
+        app.open_run(tmp_path / "gofar_reach_0.1-0.9_s0")
+        await settle(pilot)
+        assert app.screen is screen and len(app.screen_stack) == 3
+        assert shown(screen)[0] == "gofar_reach_0.1-0.9_s0"
+        await pilot.press("escape")
+        assert isinstance(app.screen, RunsScreen)
+
+
+async def test_footer_follows_the_keys_of_the_focused_widget(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        # the focused table takes enter (its own key, not shown); with nothing focused, enter opens
+        assert footer_keys(app)[:5] == ["New", "Cancel", "Resume", "Summary", "Data"]
+        app.screen.set_focus(None)
+        await settle(pilot)
+        assert footer_keys(app)[:6] == ["New", "Open", "Cancel", "Resume", "Summary", "Data"]
+        await pilot.press("slash")  # the filter input takes the letters and enter: only app keys left
+        await settle(pilot)
+        assert footer_keys(app)[:2] == ["Quit", "Help"]
+        await pilot.press("escape")  # clears the filters and focuses the table again
+        await settle(pilot)
+        assert footer_keys(app)[:5] == ["New", "Cancel", "Resume", "Summary", "Data"]
+
+
+async def test_the_app_process_freezes_the_collector_after_the_warm_up(tmp_path: Path) -> None:
+    assert gc.get_freeze_count() == 0
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2, freeze_gc=True)
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            await wait_until(pilot, lambda: gc.get_freeze_count() > 0, timeout=60)
+            assert "rbsl_lab.sweep" in sys.modules  # frozen once the warm-up imported the library
+    finally:
+        gc.unfreeze()
 
 
 async def test_quit_with_runs_active_asks_keep_or_stop(tmp_path: Path) -> None:
