@@ -489,7 +489,7 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
         # opening a run while the run screen is shown (the palette's "Open run") shows it there
         app.open_run(tmp_path / "gofar_reach_0.1-0.9_s0")
         await settle(pilot)
-        assert app.screen is screen and len(app.screen_stack) == 3
+        assert app.screen_stack[-1] is screen and len(app.screen_stack) == 3
         assert shown(screen)[0] == "gofar_reach_0.1-0.9_s0"
         await pilot.press("escape")
         assert isinstance(app.screen, RunsScreen)
