@@ -129,13 +129,23 @@ class LineChart(Widget):
             elif r in hrows:
                 label = f"{hrows[r].y:.3g}"
             out.append(f"{label:>{_LABEL_WIDTH}}┤", style="dim")
+            # cells of one style in one span: a few per row instead of one per cell (the chart is
+            # re-rendered whenever the run screen changes size or data; spans are what costs)
+            run: list[str] = []
+            run_style = ""
             for c in range(cols):
                 if bits[r][c]:
-                    out.append(chr(0x2800 + bits[r][c]), style=colors[r][c] or "")
+                    char, style = chr(0x2800 + bits[r][c]), colors[r][c] or ""
                 elif r in hrows:
-                    out.append("╌", style=hrows[r].color)
+                    char, style = "╌", hrows[r].color
                 else:
-                    out.append(" ")
+                    char, style = " ", ""
+                if style != run_style and run:
+                    out.append("".join(run), style=run_style)
+                    run = []
+                run_style = style
+                run.append(char)
+            out.append("".join(run), style=run_style)
             out.append("\n")
         left, right = f"cycle {x0:g}", f"{x1:g}"
         gap = max(1, cols - len(left) - len(right))
