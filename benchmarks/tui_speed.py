@@ -11,11 +11,16 @@ real Linux driver, as a user runs it; no Pilot, no headless mode) and measures:
   move both the newly highlighted row and the info line naming its run; for a filter letter the
   input's text and, when the set of shown runs changes, the new counts line), for cursor moves,
   typing a filter, changing the sort, opening a run (its title, then its evaluations once the
-  worker has read them) and closing it. Beside each, the CPU time of the app's UI thread from the
-  key to the terminal going quiet (``/proc/<pid>/task/<pid>/schedstat``: what the app computed,
-  less dependent on a loaded machine); beside them a bare Textual DataTable of 200 x 12 cells
-  measured the same way: cursor keys, a sort, a clear and refill with 40 or 200 rows (the floors
-  any Textual app has here for a cursor move, a re-sort and a filter that changes the rows).
+  worker has read them; five different runs, one row apart, since the app reuses one run screen)
+  and closing it. Beside each, the CPU time of the app's UI thread from the key to the terminal
+  going quiet (``/proc/<pid>/task/<pid>/schedstat``: what the app computed, less dependent on a
+  loaded machine); beside them a bare Textual DataTable of 200 x 12 cells measured the same way:
+  cursor keys, a sort, a clear and refill with 40 or 200 rows, and escape (the floors any Textual
+  app has here for a cursor move, a re-sort, a filter that changes the rows and the escape key).
+
+Escape has a floor of its own: a lone ESC byte may start an escape sequence, so Textual's input
+thread reports it only once ``ESCDELAY`` (100 ms) passed with nothing after it, checked when its
+0.1 s ``select`` wakes; terminals with the kitty keyboard protocol send an unambiguous escape.
 
 What is not included: the terminal emulator's own drawing of the bytes. Keys are sent 50-150 ms
 apart, so some land while the app's once-a-second rescan runs (as they would for a user).
@@ -170,7 +175,7 @@ from textual.app import App, ComposeResult
 from textual.widgets import DataTable, Static
 
 class Bare(App[None]):
-    BINDINGS = [("o", "sort"), ("f", "filter")]
+    BINDINGS = [("o", "sort"), ("f", "filter"), ("escape", "escape")]
     CSS = "DataTable { height: 1fr; } #line { height: 1; }"
     ops = 0
 
@@ -202,6 +207,9 @@ class Bare(App[None]):
     def action_filter(self) -> None:
         self.fill(40 if self.ops % 2 == 0 else 200)
         self.done("filled")
+
+    def action_escape(self) -> None:
+        self.done("escaped")
 
 Bare().run()
 """
@@ -247,8 +255,12 @@ def key_latencies(root: Path) -> dict[str, list[tuple[float, float]]]:
             cursor += 1 if key == "down" else -1
             row = shown[cursor]
             press("cursor down/up", key, [cell(row.key), str(row.path).encode()])
-        title = f"   {row.algo} · {row.task} · {row.mix} · seed {row.seed}".encode()
-        for _ in range(5):
+        for i in range(5):
+            if i:  # the next run down: another run in the one run screen
+                cursor += 1
+                row = shown[cursor]
+                press("cursor down/up", "down", [cell(row.key), str(row.path).encode()])
+            title = f"   {row.algo} · {row.task} · {row.mix} · seed {row.seed}".encode()
             time.sleep(next(gaps))
             (head, evals), cpu = term.press("enter", [title, cell("2500")])
             out.setdefault("open a run: its title", []).append((head, cpu))
@@ -279,7 +291,8 @@ def bare_latencies() -> dict[str, list[tuple[float, float]]]:
     """A bare Textual DataTable of 200 x 12 cells, in a terminal: the floor of what the app does.
 
     Cursor keys (the highlighted row repainted), a sort of all rows (every visible cell
-    re-rendered), and a filter's work: clearing the table and adding 40 or 200 rows back.
+    re-rendered), a filter's work (clearing the table and adding 40 or 200 rows back), and the
+    escape key repainting one line (its floor: Textual's wait for what may follow an ESC byte).
     """
     term = Terminal([sys.executable, "-c", BARE])
     out: dict[str, list[tuple[float, float]]] = {}
@@ -305,6 +318,9 @@ def bare_latencies() -> dict[str, list[tuple[float, float]]]:
         for _ in range(12):
             ops += 1
             press("bare DataTable: clear, add 40/200", "f", [f"filled {ops}".encode()])
+        for _ in range(12):
+            ops += 1
+            press("bare App: escape", "escape", [f"escaped {ops}".encode()])
     finally:
         term.close()
     return out
