@@ -270,7 +270,9 @@ def key_latencies(root: Path) -> dict[str, list[tuple[float, float]]]:
         for i in range(1, 13):
             name = columns[i % len(columns)]
             press("sort (o)", "o", [f"{COLUMNS[name]} ▲".encode()])
-        term.press("/", [])
+        # the focused input's cursor on the placeholder's "/": typed letters go to it from now on
+        # (a stall right after "/" let "r" reach the table before the focus had moved, as resume)
+        term.press("/", [b"m/\x1b["])
         term.drain(0.3, 2.0)
         typed, last_count = "", len(rows)
         for key in [*"rbsl push", *(["backspace"] * 9)]:
