@@ -19,7 +19,7 @@ import pytest
 from textual.pilot import Pilot
 from textual.widgets import Button, DataTable, Input, Label, Select, Static, TabbedContent
 from textual.worker import WorkerCancelled
-from tui_fixtures import make_datasets, make_gallery, make_run
+from tui_fixtures import eval_metrics, make_datasets, make_gallery, make_run
 
 from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.results import aggregate, collect
@@ -493,6 +493,30 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
         assert shown(screen)[0] == "gofar_reach_0.1-0.9_s0"
         await pilot.press("escape")
         assert isinstance(app.screen, RunsScreen)
+
+
+async def test_the_reused_run_screen_follows_the_run_it_shows_as_it_trains(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        table = app.screen.query_one("#runs", DataTable)
+        for key in ("rbsl_reach_0.1-0.9_s0", "gofar_reach_0.1-0.9_s0"):  # the second on the screen the first left
+            await pilot.press("escape")
+            table.move_cursor(row=table_keys(app).index(key))
+            await pilot.press("enter")
+            await settle(pilot)
+        screen = app.screen
+        assert isinstance(screen, DetailScreen)
+        evals = screen.query_one("#evals", DataTable)
+        assert evals.row_count == 2
+        line = {"kind": "eval", "cycle": 6, "updates": 24, **eval_metrics(0.9, 2.5)}
+        with (tmp_path / "gofar_reach_0.1-0.9_s0" / "metrics.jsonl").open("a") as f:
+            f.write(json.dumps(line) + "\n")
+        await wait_until(pilot, lambda: evals.row_count == 3, timeout=30)
+        assert [str(c) for c in evals.get_row_at(2)][:4] == ["eval", "6", "24", "0.900"]
+        assert screen.query_one("#costs", LineChart).series[0].ys[-1] == 2.5
+        await wait_until(pilot, lambda: "cycle      6 eval" in str(screen.query_one("#logtext", Static).render()))
 
 
 async def test_footer_follows_the_keys_of_the_focused_widget(tmp_path: Path) -> None:
