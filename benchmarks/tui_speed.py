@@ -11,16 +11,18 @@ real Linux driver, as a user runs it; no Pilot, no headless mode) and measures:
   move both the newly highlighted row and the info line naming its run; for a filter letter the
   input's text and, when the set of shown runs changes, the new counts line), for cursor moves,
   typing a filter, changing the sort, opening a run (its title, then its evaluations once the
-  worker has read them; five different runs, one row apart, since the app reuses one run screen)
-  and closing it. Beside each, the CPU time of the app's UI thread from the key to the terminal
-  going quiet (``/proc/<pid>/task/<pid>/schedstat``: what the app computed, less dependent on a
-  loaded machine); beside them a bare Textual DataTable of 200 x 12 cells measured the same way:
-  cursor keys, a sort, a clear and refill with 40 or 200 rows, and escape (the floors any Textual
-  app has here for a cursor move, a re-sort, a filter that changes the rows and the escape key).
+  worker has read them; six different runs, one row apart, since the app reuses one run screen)
+  and closing it (escape and backspace, in turn). Beside each, the CPU time of the app's UI
+  thread from the key to the terminal going quiet (``/proc/<pid>/task/<pid>/schedstat``: what
+  the app computed, less dependent on a loaded machine); beside them a bare Textual DataTable of
+  200 x 12 cells measured the same way: cursor keys, a sort, a clear and refill with 40 or 200
+  rows, and escape (the floors any Textual app has here for a cursor move, a re-sort, a filter
+  that changes the rows and the escape key).
 
 Escape has a floor of its own: a lone ESC byte may start an escape sequence, so Textual's input
 thread reports it only once ``ESCDELAY`` (100 ms) passed with nothing after it, checked when its
 0.1 s ``select`` wakes; terminals with the kitty keyboard protocol send an unambiguous escape.
+The run screen also closes on backspace, which has no such wait.
 
 What is not included: the terminal emulator's own drawing of the bytes. Keys are sent 50-150 ms
 apart, so some land while the app's once-a-second rescan runs (as they would for a user).
@@ -255,7 +257,7 @@ def key_latencies(root: Path) -> dict[str, list[tuple[float, float]]]:
             cursor += 1 if key == "down" else -1
             row = shown[cursor]
             press("cursor down/up", key, [cell(row.key), str(row.path).encode()])
-        for i in range(5):
+        for i in range(6):
             if i:  # the next run down: another run in the one run screen
                 cursor += 1
                 row = shown[cursor]
@@ -265,7 +267,8 @@ def key_latencies(root: Path) -> dict[str, list[tuple[float, float]]]:
             (head, evals), cpu = term.press("enter", [title, cell("2500")])
             out.setdefault("open a run: its title", []).append((head, cpu))
             out.setdefault("open a run: its evaluations", []).append((evals, cpu))
-            press("close it (escape)", "escape", [f"{N_RUNS} runs: ".encode()])
+            back = ("escape", "backspace")[i % 2]  # both close it; backspace skips ESC's wait
+            press(f"close it ({back})", back, [f"{N_RUNS} runs: ".encode()])
         columns = columns_for(SIZE[0])
         for i in range(1, 13):
             name = columns[i % len(columns)]

@@ -477,7 +477,9 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
         screen.post_message(load_run(tmp_path, tmp_path / "rbsl_reach_0.1-0.9_s1"))
         await settle(pilot)
         assert shown(screen)[:3] == (key, config, ys)
-        await pilot.press("escape")
+        await pilot.press("backspace")  # backspace closes it too (no ESC wait)
+        await settle(pilot)
+        assert isinstance(app.screen, RunsScreen)
 
         screen = await open_run("broken_run")
         assert "not a valid run config" in shown(screen)[4]

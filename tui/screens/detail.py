@@ -122,6 +122,8 @@ class DetailScreen(Screen[None]):
     CSS_PATH = "detail.tcss"
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("escape", "app.pop_screen", "Back"),
+        # backspace answers at once; a lone ESC waits ~0.1 s in Textual's input thread
+        Binding("backspace", "app.pop_screen", "Back", show=False),
         Binding("1", "tab('curves')", "Curves", show=False),
         Binding("2", "tab('config')", "Config", show=False),
         Binding("3", "tab('log')", "Log", show=False),

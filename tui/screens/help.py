@@ -34,7 +34,7 @@ and reopening it finds them again. **ctrl+p** opens the command palette (every a
 | c / r | cancel / resume |
 | e | evaluate its checkpoints (another limit l, pi_g only) |
 | v | render its final episodes as a 3-D HTML page (`rbsl-lab render`) |
-| esc | back |
+| esc or backspace | back (backspace at once: the terminal's ESC waits 0.1 s for a key sequence) |
 
 ## Summary
 | key | action |
