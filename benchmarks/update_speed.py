@@ -134,8 +134,7 @@ def _before_tree(rev: str, into: Path) -> Path:
 def _run_cell(src: str, algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> float:
     cell = json.dumps([src, algo, size, threads, switches, seconds])
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
-    if not switches.get("keep_heap", True):
-        env["RBSL_LAB_KEEP_HEAP"] = "0"
+    env["RBSL_LAB_KEEP_HEAP"] = "1" if switches.get("keep_heap", True) else "0"  # not the caller's
     proc = subprocess.run(
         [sys.executable, __file__, "--cell", cell], capture_output=True, text=True, env=env, check=False
     )

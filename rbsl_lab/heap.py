@@ -16,7 +16,6 @@ glibc (macOS, musl) :func:`keep_freed_memory` does nothing.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import os
 import sys
 
@@ -28,28 +27,28 @@ MMAP_THRESHOLD = 32 * 1024 * 1024
 #: Free heap top kept before trimming back to the kernel.
 TRIM_THRESHOLD = 1024 * 1024 * 1024
 
-_done = False
+#: Whether the thresholds are set (``None``: not tried yet in this process).
+_state: bool | None = None
 
 
 def keep_freed_memory() -> bool:
-    """Raise glibc's mmap and trim thresholds once per process (a training run's start).
+    """Raise glibc's mmap and trim thresholds, once per process (a training run's start).
 
     Returns:
         Whether the thresholds are set (false off glibc, or with ``RBSL_LAB_KEEP_HEAP=0``).
     """
-    global _done
-    if _done:
-        return True
+    global _state
+    if _state is None:
+        _state = _set_thresholds()
+    return _state
+
+
+def _set_thresholds() -> bool:
     if os.environ.get("RBSL_LAB_KEEP_HEAP", "1") == "0" or not sys.platform.startswith("linux"):
         return False
-    name = ctypes.util.find_library("c")
-    if name is None:
-        return False
     try:
-        libc = ctypes.CDLL(name)
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):  # not glibc
+        mallopt = ctypes.CDLL(None).mallopt  # the C library the interpreter runs on
+    except (OSError, AttributeError):  # no mallopt: not glibc
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    _done = bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
-    return _done
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))

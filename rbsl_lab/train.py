@@ -70,6 +70,16 @@ def default_data_dir(cfg: TrainConfig) -> Path:
     return shipped_datasets_dir()
 
 
+def mixture_files(task: str, expert_share: float) -> list[str]:
+    """The dataset files a mixture of ``task`` with ``expert_share`` in [0, 1] reads.
+
+    ``<task>_expert.npz`` unless it has no expert share, ``<task>_random.npz`` unless it is all
+    expert.
+    """
+    needed = (("expert", expert_share > 0), ("random", expert_share < 1))
+    return [f"{task}_{kind}.npz" for kind, need in needed if need]
+
+
 def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> EpisodeDataset:
     """The mixture ``cfg.mix`` of ``<data_dir>/<task>_expert.npz`` and ``<task>_random.npz``.
 
@@ -80,11 +90,11 @@ def load_training_data(cfg: TrainConfig, data_dir: Path | None = None) -> Episod
     if data_dir.exists() and not data_dir.is_dir():
         raise DatasetError(f"{data_dir}: not a directory (--data-dir names the folder of the datasets)")
     share = cfg.expert_share
-    need = [("expert", share > 0), ("random", share < 1)]
+    needed_files = mixture_files(cfg.task, share)
     loaded: dict[str, EpisodeDataset] = {}
-    for kind, needed in need:
+    for kind in ("expert", "random"):
         path = data_dir / f"{cfg.task}_{kind}.npz"
-        if needed:
+        if path.name in needed_files:
             if not path.exists():
                 how = "rbsl-lab datasets cache" if cfg.preset == "small" else "rbsl-lab datasets make"
                 raise DatasetError(f"{path}: no such dataset (make it with '{how}')")

@@ -60,8 +60,16 @@ fi
 if want ablation_push; then
   for s in ${seeds//,/ }; do
     for pair in default/rbsl wgcsl_reference/wgcsl; do
+      src="$root/figure3/${pair#*/}_push_0.5-0.5_s$s"
       dest="$root/ablation_push/${pair%/*}/${pair#*/}_push_0.5-0.5_s$s"
-      [ -d "$dest" ] || { mkdir -p "$(dirname "$dest")"; cp -r "$root/figure3/${pair#*/}_push_0.5-0.5_s$s" "$dest"; }
+      [ -f "$dest/summary.json" ] && continue
+      if [ ! -f "$src/summary.json" ]; then
+        echo "studies.sh: $src is not a finished run: run the figure3 part (SEEDS=$seeds) first" >&2
+        exit 1
+      fi
+      mkdir -p "$(dirname "$dest")"
+      rm -rf "$dest" "$dest.tmp"
+      cp -r "$src" "$dest.tmp" && mv "$dest.tmp" "$dest"
     done
   done
   $lab ablation "$root/ablation_push" --task push --mix 0.5-0.5 --preset small --seeds "$seeds" \

@@ -497,6 +497,37 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
         assert isinstance(app.screen, RunsScreen)
 
 
+async def test_the_reused_run_screen_takes_a_theme_changed_while_it_was_hidden(tmp_path: Path) -> None:
+    make_gallery(tmp_path)
+    app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        detail = app.detail_screen()
+        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built, off the stack
+        table = app.screen.query_one("#runs", DataTable)
+
+        async def open_first() -> None:
+            table.move_cursor(row=0)
+            await pilot.press("enter")
+            await settle(pilot)
+            assert app.screen is detail
+
+        await open_first()
+        dark = detail.query_one("#evals", DataTable).styles.background
+        await pilot.press("escape")
+        await settle(pilot)
+        app.theme = "textual-light"
+        await settle(pilot)
+        runs_bg = app.screen.query_one("#runs", DataTable).styles.background
+        await open_first()
+        light = detail.query_one("#evals", DataTable).styles.background
+        assert light != dark and light == runs_bg
+        await pilot.press("escape")
+        await settle(pilot)
+        await open_first()  # no theme change since: the restyle is skipped, the styles stay
+        assert detail.query_one("#evals", DataTable).styles.background == light
+
+
 async def test_the_reused_run_screen_follows_the_run_it_shows_as_it_trains(tmp_path: Path) -> None:
     make_gallery(tmp_path)
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)

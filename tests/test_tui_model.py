@@ -105,18 +105,21 @@ def test_form_small_preset_needs_the_cached_datasets(tmp_path: Path, monkeypatch
     from rbsl_lab.tui.plan import FormValues, check_form
 
     monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "cache"))
-    values = FormValues(algos="gcsl", tasks="push", mixes="1-0", seeds="0", preset="small")
+    values = FormValues(algos="gcsl", tasks="push,reach", mixes="0.5-0.5", seeds="0", preset="small")
     checked = check_form(values, tmp_path / "runs")
     assert checked.runs == []
-    assert "push_expert.npz, push_random.npz" in checked.errors["preset"]
-    assert "rbsl-lab datasets cache" in checked.errors["preset"]
+    message = checked.errors["preset"]
+    assert "push_expert.npz, push_random.npz, reach_expert.npz, reach_random.npz" in message
+    assert "rbsl-lab datasets cache --tasks push,reach" in message
     folder = cache_dir()
     folder.mkdir(parents=True)
-    for name in ("push_expert.npz", "push_random.npz"):
-        (folder / name).write_bytes(b"")  # present is enough here; training checks the bytes
-    checked = check_form(values, tmp_path / "runs")
+    (folder / "push_expert.npz").write_bytes(b"")  # present is enough here; training checks the bytes
+    expert_only = FormValues(algos="gcsl", tasks="push", mixes="1-0", seeds="0", preset="small")
+    checked = check_form(expert_only, tmp_path / "runs")  # 1-0 reads the expert file only
     assert checked.errors == {}
     assert [r.argv[r.argv.index("--preset") + 1] for r in checked.runs] == ["small"]
+    half = FormValues(algos="gcsl", tasks="push", mixes="1-0,0.5-0.5", seeds="0", preset="small")
+    assert "lacks push_random.npz:" in check_form(half, tmp_path / "runs").errors["preset"]
     # another folder given with --data-dir: the cache is not consulted
     monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "empty"))
-    assert check_form(values, tmp_path / "runs", data_dir=tmp_path).errors == {}
+    assert check_form(half, tmp_path / "runs", data_dir=tmp_path).errors == {}

@@ -198,8 +198,11 @@ class RbslApp(App[None]):
         register = getattr(self, "_register", None)
         if screen.is_attached or load_css is None or register is None:  # built already
             return
-        load_css(screen)
-        register(self, screen)
+        try:
+            load_css(screen)
+            register(self, screen)
+        except (TypeError, AttributeError):  # another Textual's signatures: the first open builds it
+            return
 
     def open_run(self, run_dir: Path) -> None:
         """Show a run on the run screen (one screen, reused: composing and styling it anew is slow)."""

@@ -133,15 +133,6 @@ def check_form(values: FormValues, root: Path, data_dir: Path | None = None) -> 
         out.errors["seeds"] = f"--seeds expects comma-separated whole numbers, got {values.seeds!r}"
     if values.preset not in PRESETS:
         out.errors["preset"] = f"unknown preset {values.preset!r}; valid: {', '.join(PRESETS)}"
-    elif values.preset == "small" and data_dir is None and tasks:
-        from rbsl_lab.data.cache import cache_dir, missing_datasets
-
-        missing = missing_datasets(tasks)
-        if missing:
-            out.errors["preset"] = (
-                f"small reads its larger datasets from the local cache {cache_dir()}, which lacks "
-                f"{', '.join(missing)}: build them with 'rbsl-lab datasets cache' (minutes per dataset)"
-            )
     if values.variant not in VARIANTS:
         out.errors["variant"] = f"unknown variant {values.variant!r}; valid: {', '.join(VARIANTS)}"
     overrides: dict[str, Any] = {}
@@ -159,6 +150,20 @@ def check_form(values: FormValues, root: Path, data_dir: Path | None = None) -> 
     except RbslError as exc:
         out.errors["sets"] = str(exc)
         return out
+    if values.preset == "small" and data_dir is None:
+        from rbsl_lab.data.cache import cache_dir, missing_datasets
+        from rbsl_lab.train import mixture_files
+
+        need = {name for it in items for name in mixture_files(it.cfg.task, it.cfg.expert_share)}
+        missing = [name for name in missing_datasets(tasks) if name in need]
+        if missing:
+            short = ",".join(dict.fromkeys(name.split("_")[0] for name in missing))
+            out.errors["preset"] = (
+                f"small reads its larger datasets from the local cache {cache_dir()}, which lacks "
+                f"{', '.join(missing)}: build them with 'rbsl-lab datasets cache --tasks {short}' "
+                "(minutes per dataset)"
+            )
+            return out
     for it in items:
         c = it.cfg
         argv = ["train", "--algo", c.algo, "--task", c.task, "--mix", c.mix, "--seed", str(c.seed)]

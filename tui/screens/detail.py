@@ -142,6 +142,9 @@ class DetailScreen(Screen[None]):
         self._results: dict[Path, list[Text]] = {}
         self._results_text: Text | None = None
         self._ready = False
+        #: A theme change while this screen was off the stack: restyle it when it is shown next
+        #: (Textual restyles only the screens on the stack).
+        self._restyle = False
 
     @property
     def rbsl(self) -> RbslApp:
@@ -175,8 +178,12 @@ class DetailScreen(Screen[None]):
         cfg.add_column("value", key="value")
         cfg.add_column("", key="mark")
         apply_compact(self, self.app.size.height)
+        self.app.theme_changed_signal.subscribe(self, self._theme_changed)
         self._ready = True
         self.runs_updated(self.rbsl.rows)
+
+    def _theme_changed(self, _theme: object) -> None:
+        self._restyle = True
 
     def show_run(self, run_dir: Path) -> None:
         """Show ``run_dir`` from now on, as a newly built screen would: nothing of the last run stays.
@@ -206,13 +213,15 @@ class DetailScreen(Screen[None]):
         self.runs_updated(self.rbsl.rows)
 
     def on_screen_resume(self, event: ScreenResume) -> None:
-        """Shown again: its styles are current, so Textual need not restyle every widget (~20 ms).
+        """Shown again: unless the theme changed meanwhile, its styles are current (~20 ms saved).
 
-        Textual restyles a pushed screen in case something changed while it was hidden; a theme
-        or CSS change restyles every screen the app holds, this one included, and returning to
-        a screen (popping the one above) skips the restyle the same way.
+        Textual restyles a pushed screen in case something changed while it was hidden. A theme
+        change restyles only the screens on the stack, not this installed one while it is off
+        the stack, so that restyle happens here when the theme changed; otherwise it is skipped,
+        as Textual skips it when returning to a screen (popping the one above).
         """
-        event.refresh_styles = False
+        event.refresh_styles = event.refresh_styles and self._restyle
+        self._restyle = False
 
     def on_resize(self, event: Resize) -> None:
         """Fewer evaluation rows on a small terminal, so the curves keep their height."""
@@ -390,7 +399,8 @@ class DetailScreen(Screen[None]):
         results = self._results.get(message.run_dir, [])
         self._results[message.run_dir] = [r for r in results if r is not message.pending] + [message.text]
         self._show_results()
-        self.notify(message.text.plain.splitlines()[0][:200])
+        # named: the outcome of a run shown before may land while another one is shown
+        self.notify(f"{message.run_dir.name}: {message.text.plain.splitlines()[0]}"[:200])
 
 
 def _cli(argv: list[str]) -> subprocess.CompletedProcess[str]:

@@ -36,7 +36,7 @@ class KeysFooter(Footer):
 
     def compose(self) -> ComposeResult:
         """Textual's keys, remembering which they are."""
-        self._keys_shown = self._keys(self.screen) if self._bindings_ready else None
+        self._keys_shown = self._keys(self.screen) if getattr(self, "_bindings_ready", True) else None
         yield from super().compose()
 
     def bindings_changed(self, screen: Screen[Any]) -> None:
