@@ -39,6 +39,16 @@ def budget(study: Path, data_dir: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _busy_minutes(starts: list[float], ends: list[float]) -> float:
+    """Length of the union of the intervals ``[start, end]`` (seconds in), in minutes."""
+    busy, reach = 0.0, float("-inf")
+    for a, b in sorted(zip(starts, ends, strict=True)):
+        if b > reach:
+            busy += b - max(a, reach)
+            reach = b
+    return busy / 60 if starts else float("nan")
+
+
 def times(studies: list[Path]) -> str:
     """Markdown: mean training minutes per (study, algorithm, cell), then each study's wall time."""
     lines = ["| study | algorithm | task | mix | runs | minutes per run (mean, min-max) |", "|---|---|---|---|---|---|"]
@@ -61,8 +71,10 @@ def times(studies: list[Path]) -> str:
                 f"| {study.name} | {algo} | {task} | {mix} | {len(m)} | {m.mean():.1f} ({m.min():.1f}-{m.max():.1f}) |"
             )
         n = sum(len(v) for v in groups.values())
-        span = (max(ends) - min(starts)) / 60 if starts else float("nan")
-        totals.append(f"- {study.name}: {n} runs, {span:.0f} minutes from the first start to the last end")
+        totals.append(
+            f"- {study.name}: {n} runs; the machine was busy with them for {_busy_minutes(starts, ends):.0f} minutes "
+            "(the union of the runs' last start-to-end intervals, so runs made in several sessions add up)"
+        )
     return "\n".join(lines) + "\n\n" + "\n".join(totals) + "\n"
 
 

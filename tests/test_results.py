@@ -102,10 +102,8 @@ def test_tradeoff_ablation_and_budget_tables_rebuild() -> None:
 
     figure3 = RESULTS / "figure3"
     assert tradeoff_markdown(tradeoff_points(figure3)) == (figure3 / "tradeoff.md").read_text()
-    assert (
-        ablation_markdown(ablation_rows(RESULTS / "ablation_reach"))
-        == (RESULTS / "ablation_reach" / "ablation.md").read_text()
-    )
+    for study in ("ablation_reach", "ablation_push"):
+        assert ablation_markdown(ablation_rows(RESULTS / study)) == (RESULTS / study / "ablation.md").read_text()
     spec = importlib.util.spec_from_file_location("study_tables", RESULTS.parent / "scripts" / "study_tables.py")
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
