@@ -4,10 +4,11 @@ At the paper's sizes (3 x 256, batch 512, 5,120 negative-action candidates per r
 update) many of an update's tensors are larger than glibc's mmap threshold (128 KiB at start,
 raised only when such a block is freed), and freed heap tops are trimmed back to the kernel.
 Every update then maps fresh pages and faults them in: ~108,000 minor page faults per RbSL
-cycle at the paper preset, about 600 with the heap kept. Measured paired on this machine
-(``benchmarks/update_speed.py``'s ``heap_off`` path), keeping it makes a paper-size RbSL
-update 1.12-1.20x faster on one thread; at tiny sizes every tensor already comes from the heap
-and nothing changes. The allocator never changes what is computed: runs stay bit-identical.
+cycle at the paper preset, about 600 with the heap kept. Keeping it made a paper-size RbSL
+update 1.12-1.20x faster on one thread in paired CPU-time runs on this machine, and 1.09x in
+``benchmarks/update_speed.py`` (its ``heap_off`` path); at tiny sizes every tensor already
+comes from the heap and nothing measurable changes. The allocator never changes what is
+computed: runs stay bit-identical.
 
 ``RBSL_LAB_KEEP_HEAP=0`` leaves glibc's defaults (the benchmark's comparison). Elsewhere than
 glibc (macOS, musl) :func:`keep_freed_memory` does nothing.
