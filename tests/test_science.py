@@ -342,13 +342,15 @@ def test_budget_and_times_tables(tmp_path: Path) -> None:
             summary = {"task": task, "mix": "1-0", "algo": "gcsl", "seed": seed, "final": final,
                        "best": {"metrics": final}, "wall_seconds_last_session": 120.0 + 60 * seed}  # fmt: skip
             (run / "summary.json").write_text(json.dumps(summary))
-            (run / "status.json").write_text(json.dumps({"started": 1000.0 + 60 * seed, "ended": 1200.0 + 60 * seed}))
+            t0 = 1000.0 if task == "push" else 100_000.0  # slide's runs in a later session
+            (run / "status.json").write_text(json.dumps({"started": t0 + 60 * seed, "ended": t0 + 200 + 60 * seed}))
     table = mod.budget(study, data).splitlines()
     assert table[2] == "| PushObstacle | 0.940 | 0.470 | 0.450 ± 0.050 | 2 | no |"
     assert table[3] == "| SlideObstacle | 0.360 | 0.180 | 0.200 ± 0.000 | 2 | yes |"
     times = mod.times([study])
     assert "| budget | gcsl | push | 1-0 | 2 | 2.5 (2.0-3.0) |" in times
-    assert "- budget: 4 runs, 4 minutes from the first start to the last end" in times
+    # busy time: the union of [1000, 1260] and [100000, 100260], 520 s (not the 1,650 minutes between)
+    assert "- budget: 4 runs; the machine was busy with them for 9 minutes" in times
 
 
 def test_sweep_at_small_builds_the_missing_datasets(
