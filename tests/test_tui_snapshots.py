@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from textual.widgets import Input, Label, Select
+from textual.widgets import DataTable, Input, Label, Select
 from tui_fixtures import make_datasets, make_gallery
 
 from rbsl_lab.tui.app import RbslApp
@@ -32,9 +32,38 @@ def gallery(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> RbslApp:
 
 
 async def settled(pilot: Pilot[Any]) -> None:
+    """Wait for the start-up work (the warm-up import, the run screen), then for the workers.
+
+    Textual's idle wait gives up after a second of CPU; the warm-up's torch import, landing
+    between a key and the picture, once left a table drawn before its column widths were set.
+    """
+    app = pilot.app
+    assert isinstance(app, RbslApp)
+    for _ in range(600):
+        if not app.starting_up:
+            break
+        await pilot.pause(0.05)
+    assert not app.starting_up, "the app's start-up work did not finish in 30 s"
     for _ in range(3):
         await pilot.app.workers.wait_for_complete()
         await pilot.pause()
+    # Then until the picture holds still: a worker's rows arrive as a message after the worker
+    # is done, and a DataTable measures its columns on a later idle event.
+    last, still = "", 0
+    for _ in range(300):
+        shot = app.export_screenshot()
+        measured_all = all(measured(t) for t in app.screen.query(DataTable))
+        still = still + 1 if shot == last and measured_all else 0
+        if still >= 3:
+            return
+        last = shot
+        await pilot.pause(0.05)
+    raise AssertionError("the screen did not settle in 300 looks")
+
+
+def measured(table: DataTable[Any]) -> bool:
+    """Whether the table has measured its columns for every cell it holds (Textual's own flags)."""
+    return not getattr(table, "_require_update_dimensions", False) and not getattr(table, "_updated_cells", ())
 
 
 def test_runs_screen(gallery: RbslApp, snap_compare: SnapCompare) -> None:
@@ -77,6 +106,8 @@ def test_new_run_form(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, snap_comp
         await settled(pilot)
         await pilot.press("n")
         await settled(pilot)
+        for field in app.screen.query(Input):
+            field.cursor_blink = False  # a blinking cursor would make the picture depend on the time
         app.screen.query_one("#algos", Input).value = "rbsl,wgcsl"
         app.screen.query_one("#seeds", Input).value = "0,1,2"
         app.screen.query_one("#mixes", Input).value = "0.1-0.9,0.7-0.7"  # a mixture that does not sum to 1

@@ -131,6 +131,8 @@ class RbslApp(App[None]):
         #: Set while quitting waits for starting runs to take their directories (ctrl+q again: stop now).
         self.stopping: threading.Event | None = None
         self._detail: DetailScreen | None = None
+        #: Set once the warm-up import has finished (or failed): the UI loop has the GIL to itself.
+        self.warmed = threading.Event()
 
     def on_mount(self) -> None:
         """Show the runs, then keep them fresh."""
@@ -142,11 +144,24 @@ class RbslApp(App[None]):
     @work(thread=True, exclusive=True, group="warm", exit_on_error=False)
     def _warm_up(self) -> None:
         """Import the library's config rules (torch) off the UI loop, before the form needs them."""
-        import rbsl_lab.algos.config
-        import rbsl_lab.sweep  # noqa: F401
+        try:
+            import rbsl_lab.algos.config
+            import rbsl_lab.sweep  # noqa: F401
 
-        if self.freeze_gc:
-            gc.freeze()  # no collect first: that alone would hold the UI for ~250 ms
+            if self.freeze_gc:
+                gc.freeze()  # no collect first: that alone would hold the UI for ~250 ms
+        finally:
+            self.warmed.set()
+
+    @property
+    def starting_up(self) -> bool:
+        """Whether the start-up work is still to come: the warm-up import or building the run screen.
+
+        Both run on timers a moment after the first paint; the warm-up's import holds the GIL for
+        a second or more. Tests that compare pictures wait for this to be false, so that neither
+        lands between a key press and the picture.
+        """
+        return not (self.warmed.is_set() and self._detail is not None)
 
     def refresh_runs(self) -> None:
         """Rescan the root in a thread (a scan still in progress is left to finish)."""

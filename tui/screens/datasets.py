@@ -17,6 +17,7 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Header, Static
 
 from ..widgets.footer import KeysFooter
+from ..widgets.table import Table
 
 if TYPE_CHECKING:
     from ..app import RbslApp
@@ -87,7 +88,7 @@ class DatasetsScreen(Screen[None]):
         """Table and card."""
         yield Header()
         with Horizontal(id="body"):
-            yield DataTable(id="datasets", cursor_type="row", zebra_stripes=True)
+            yield Table(id="datasets", cursor_type="row", zebra_stripes=True)
             with VerticalScroll(id="cardbox"):
                 yield Static(id="card")
         yield KeysFooter()

@@ -30,6 +30,7 @@ from ..launcher import log_path
 from ..model import RunRow, format_elapsed
 from ..widgets.chart import HLine, LineChart, Series
 from ..widgets.footer import KeysFooter
+from ..widgets.table import Table
 from .compact import apply_compact
 from .dialogs import EvalRequest, EvalScreen
 from .runs import STATE_STYLES, progress_text
@@ -160,10 +161,10 @@ class DetailScreen(Screen[None]):
                 with Horizontal(id="charts"):
                     yield LineChart("success", (0.0, 1.0), id="shares")
                     yield LineChart("cost return", id="costs")
-                yield DataTable(id="evals", cursor_type="row", zebra_stripes=True)
+                yield Table(id="evals", cursor_type="row", zebra_stripes=True)
                 yield Static(id="results")
             with TabPane("Config (2)", id="config"):
-                yield DataTable(id="cfg", cursor_type="row", zebra_stripes=True)
+                yield Table(id="cfg", cursor_type="row", zebra_stripes=True)
             with TabPane("Log (3)", id="log"), VerticalScroll(id="logscroll"):
                 yield Static(id="logtext", markup=False)
         yield KeysFooter()

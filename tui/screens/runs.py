@@ -16,6 +16,7 @@ from textual.widgets.data_table import ColumnKey
 
 from ..model import SORT_KEYS, RunRow, filter_rows, format_elapsed
 from ..widgets.footer import KeysFooter
+from ..widgets.table import Table
 from .compact import apply_compact
 
 if TYPE_CHECKING:
@@ -116,7 +117,7 @@ class RunsScreen(Screen[None]):
             yield Select([(a, a) for a in ("gcsl", "wgcsl", "gofar", "amlag", "rbsl")], prompt="algo", id="algo")
             states = ("queued", "running", "done", "failed", "cancelled", "interrupted", "unreadable")
             yield Select([(s, s) for s in states], prompt="status", id="state")
-        yield DataTable(id="runs", cursor_type="row", zebra_stripes=True)
+        yield Table(id="runs", cursor_type="row", zebra_stripes=True)
         yield Static(id="info")
         yield Static(id="counts")
         yield KeysFooter()

@@ -18,6 +18,7 @@ from rbsl_lab.paths import atomic_write_bytes
 from ..model import RunRow
 from ..summary_table import HEADERS, SummaryRow, finished_runs, summary_rows, title, to_csv, to_markdown
 from ..widgets.footer import KeysFooter
+from ..widgets.table import Table
 
 #: Narrow terminals: task and mixture in one column, the variant as a mark, no pi_r share.
 NARROW: tuple[str, ...] = ("task, mix", "algo", "seeds", "success", "cost return", "paper s.", "paper c.")
@@ -62,7 +63,7 @@ class SummaryScreen(Screen[None]):
         """Which evaluation, the table, the legend."""
         yield Header()
         yield Static(id="which")
-        yield DataTable(id="table", cursor_type="row", zebra_stripes=True)
+        yield Table(id="table", cursor_type="row", zebra_stripes=True)
         yield Static(id="legend")
         yield KeysFooter()
 
