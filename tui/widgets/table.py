@@ -20,9 +20,13 @@ class Table(DataTable[Any]):
     """
 
     async def _on_idle(self, event: events.Idle) -> None:
-        measuring = bool(getattr(self, "_require_update_dimensions", False) or getattr(self, "_updated_cells", ()))
-        await super()._on_idle(event)
+        # Textual calls every class's handler up the MRO, this one before DataTable's (which
+        # measures): the caches are dropped just after it, as the next thing this widget does.
+        if getattr(self, "_require_update_dimensions", False) or getattr(self, "_updated_cells", ()):
+            self.call_next(self._drop_caches)
+
+    def _drop_caches(self) -> None:
         clear = getattr(self, "_clear_caches", None)
-        if measuring and clear is not None:  # a Textual without it: its own caches, left alone
+        if clear is not None:  # a Textual without it: its own caches, left alone
             clear()
             self.refresh()
