@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The studies of results/ (two runs at a time on 2 cores). Finished runs are skipped and killed
 # ones resumed, so any part can be rerun after a stop.
-#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|ablation_push|alpha0|publish|all]
+#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|ablation_push|alpha0|bf16_push|publish|all]
 #   (default: runs/studies all)
 # cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
 #           each checked against rbsl_lab/reference/small_datasets.sha256.
@@ -19,6 +19,9 @@
 #           from WGCSL (minus TD3+BC, minus the unsafe-ending rule, Polyak 0.9) are trained first.
 # alpha0:   RbSL without eq. 8's TD3+BC term (alpha 0) on the PickAndPlace 0.5-0.5 cell, where
 #           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
+# bf16_push: RbSL on the PushObstacle 0.5-0.5 cell at the small preset with --set bf16=true,
+#           seeds 0-2: issue 15's same-seed comparison at a size where bf16 is faster (published
+#           beside figure3's float32 runs of the same seeds as bf16.md).
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
 #           study's tables and figures into results/<study>/.
 set -euo pipefail
@@ -83,8 +86,13 @@ if want alpha0; then
   $lab tradeoff "$root/figure3_alpha0" --limits 1.5 --episodes 100 --no-plot
 fi
 
+if want bf16_push; then
+  $lab sweep --algos rbsl --tasks push --mixes 0.5-0.5 --seeds 0,1,2 --preset small --set bf16=true \
+    --out "$root/bf16_push"
+fi
+
 if want publish; then
-  for study in budget figure3 ablation_reach ablation_push figure3_alpha0; do
+  for study in budget figure3 ablation_reach ablation_push figure3_alpha0 bf16_push; do
     [ -d "$root/$study" ] || continue
     out="results/$study"
     rm -rf "$out"
@@ -111,6 +119,10 @@ if want publish; then
   if [ -d results/figure3 ]; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
     $lab plot results/figure3 --out results/figure3 --no-png
+  fi
+  if [ -d results/bf16_push ] && [ -d results/figure3 ]; then
+    $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (default; figure3's runs)" results/figure3 \
+      "bf16=true" results/bf16_push > results/bf16_push/bf16.md
   fi
   for study in ablation_reach ablation_push; do
     [ -d "results/$study" ] || continue

@@ -2,12 +2,16 @@
 
     python scripts/study_tables.py budget STUDY DATA_DIR   # GCSL 1-0 per task beside the expert's success
     python scripts/study_tables.py times STUDY [STUDY ...]  # wall time per run and per study
+    python scripts/study_tables.py pair ALGO TASK MIX NAME_A DIR_A NAME_B DIR_B  # two ways, seed by seed
 
 ``budget`` reads each run's final evaluation (``summary.json``) and each task's expert success
 from the dataset card in DATA_DIR (``<task>_expert.json``); the target is half the expert's
 success. ``times`` reads ``summary.json`` (the run's own training time) and ``status.json``
 (start and end of the last session): a study's wall time runs from its first start to its
-last end, so it counts the runs that shared the machine once.
+last end, so it counts the runs that shared the machine once. ``pair`` sets the final
+evaluations of one cell's runs under DIR_A (e.g. float32) beside those under DIR_B (e.g. bf16),
+seed by seed, and says for success and cost return whether B's mean is within the seed-to-seed
+spread of A's: ``|mean_B - mean_A| <= max(std_A, std_B)`` (standard deviations over seeds).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rbsl_lab.results import TASK_TITLES, aggregate, collect
+from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, aggregate, collect
 
 
 def budget(study: Path, data_dir: Path) -> str:
@@ -78,12 +82,52 @@ def times(studies: list[Path]) -> str:
     return "\n".join(lines) + "\n\n" + "\n".join(totals) + "\n"
 
 
+def pair(algo: str, task: str, mix: str, a: tuple[str, Path], b: tuple[str, Path]) -> str:
+    """Markdown: one cell's final success and cost return per seed under two folders, and a verdict."""
+    per: list[dict[int, tuple[float, float]]] = []
+    for _, root in (a, b):
+        runs = {}
+        for r in collect(root):
+            if (r["algo"], r["task"], r["mix"]) == (algo, task, mix):
+                runs[int(r["seed"])] = (float(r["final"]["eval/success"]), float(r["final"]["eval/cost_return"]))
+        per.append(runs)
+    seeds = sorted(set(per[0]) & set(per[1]))
+    if not seeds:
+        sys.exit(f"study_tables.py pair: no seed of {algo} {task} {mix} is finished under both folders")
+    lines = [
+        f"| {PAPER_NAMES.get(algo, algo)}, {TASK_TITLES[task]} {mix}, seeds {', '.join(map(str, seeds))} "
+        "| success per seed | success | cost return per seed | cost return |",
+        "|---|---|---|---|---|",
+    ]
+    stats = []
+    for (name, _), runs in zip((a, b), per, strict=True):
+        sx = np.array([runs[k][0] for k in seeds])
+        cx = np.array([runs[k][1] for k in seeds])
+        stats.append((sx.mean(), sx.std(), cx.mean(), cx.std()))
+        lines.append(
+            f"| {name} | {', '.join(f'{v:.2f}' for v in sx)} | {sx.mean():.3f} ± {sx.std():.3f} "
+            f"| {', '.join(f'{v:.2f}' for v in cx)} | {cx.mean():.2f} ± {cx.std():.2f} |"
+        )
+    (sa, ssa, ca, csa), (sb, ssb, cb, csb) = stats
+    verdicts = []
+    for what, ma, sda, mb, sdb in (("success", sa, ssa, sb, ssb), ("cost return", ca, csa, cb, csb)):
+        within = abs(mb - ma) <= max(sda, sdb)
+        verdicts.append(
+            f"- {what}: {b[0]} minus {a[0]} is {mb - ma:+.3f}, "
+            f"{'within' if within else 'outside'} the seed-to-seed spread (the larger std: {max(sda, sdb):.3f})"
+        )
+    return "\n".join(lines) + "\n\n" + "\n".join(verdicts) + "\n"
+
+
 def main(argv: list[str]) -> None:
     """Print the table named by ``argv[0]``."""
     if argv[:1] == ["budget"] and len(argv) == 3:
         sys.stdout.write(budget(Path(argv[1]), Path(argv[2])))
     elif argv[:1] == ["times"] and len(argv) >= 2:
         sys.stdout.write(times([Path(p) for p in argv[1:]]))
+    elif argv[:1] == ["pair"] and len(argv) == 8:
+        algo, task, mix, name_a, dir_a, name_b, dir_b = argv[1:]
+        sys.stdout.write(pair(algo, task, mix, (name_a, Path(dir_a)), (name_b, Path(dir_b))))
     else:
         sys.exit(__doc__)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -110,3 +111,40 @@ def test_tradeoff_ablation_and_budget_tables_rebuild() -> None:
     spec.loader.exec_module(mod)
     budget = RESULTS / "budget"
     assert mod.budget(budget, budget / "cards") == (budget / "budget.md").read_text()
+
+
+def _study_tables() -> Any:
+    """scripts/study_tables.py as a module (it is a script, not part of the package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("study_tables", RESULTS.parent / "scripts" / "study_tables.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_pair_table_sets_two_ways_seed_by_seed_with_the_spread_verdict(tmp_path: Path) -> None:
+    import json
+
+    def run(root: Path, seed: int, success: float, cost: float, algo: str = "rbsl") -> None:
+        metrics = {"eval/success": success, "eval/cost_return": cost, "eval/recovery_frac": 0.1}
+        d = root / f"{algo}_push_0.5-0.5_s{seed}"
+        d.mkdir(parents=True)
+        summary = {"algo": algo, "task": "push", "mix": "0.5-0.5", "seed": seed, "variant": "paper",
+                   "final": metrics, "best": {"metrics": metrics}}  # fmt: skip
+        (d / "summary.json").write_text(json.dumps(summary))
+
+    for seed, (s, c) in enumerate([(0.4, 10.0), (0.5, 12.0), (0.6, 14.0)]):
+        run(tmp_path / "a", seed, s, c)
+    for seed, (s, c) in enumerate([(0.1, 11.0), (0.2, 13.0)]):  # seed 2 unfinished under b
+        run(tmp_path / "b", seed, s, c)
+    run(tmp_path / "b", 0, 0.9, 1.0, algo="wgcsl")  # another cell: left out
+    out = _study_tables().pair("rbsl", "push", "0.5-0.5", ("fp32", tmp_path / "a"), ("bf16", tmp_path / "b"))
+    lines = out.splitlines()
+    assert lines[0].startswith("| RbSL, PushObstacle 0.5-0.5, seeds 0, 1 |")
+    # by hand: a over seeds 0, 1: 0.45 +- 0.05, 11.00 +- 1.00; b: 0.15 +- 0.05, 12.00 +- 1.00
+    assert lines[2] == "| fp32 | 0.40, 0.50 | 0.450 ± 0.050 | 10.00, 12.00 | 11.00 ± 1.00 |"
+    assert lines[3] == "| bf16 | 0.10, 0.20 | 0.150 ± 0.050 | 11.00, 13.00 | 12.00 ± 1.00 |"
+    assert "- success: bf16 minus fp32 is -0.300, outside the seed-to-seed spread (the larger std: 0.050)" in lines
+    assert "- cost return: bf16 minus fp32 is +1.000, within the seed-to-seed spread (the larger std: 1.000)" in lines
