@@ -14,9 +14,9 @@
 # ablation_reach: RbSL on ReachObstacle 0-1 at the tiny preset with each part switched off
 #           alone (and pi_g alone for each), 3 seeds; WGCSL at the same budget as a reference.
 # ablation_push: the same ablation on the PushObstacle 0.5-0.5 cell at the small preset, seeds
-#           $SEEDS (default 0); its default entry and WGCSL reference are figure3's runs (copied,
-#           the same configs), so figure3 comes first. The three entries where RbSL's pi_g differs
-#           from WGCSL (minus TD3+BC, minus the unsafe-ending rule, Polyak 0.9) are trained first.
+#           $SEEDS (default 0), with its own default and WGCSL runs: the same configs as figure3's,
+#           but trained beside the entries, on the same machine (floats differ from one CPU type to
+#           another; README "Same seed, same result: on one machine type").
 # alpha0:   RbSL without eq. 8's TD3+BC term (alpha 0) on the PickAndPlace 0.5-0.5 cell, where
 #           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
 # bf16_push: RbSL on the PushObstacle 0.5-0.5 cell at the small preset with --set bf16=true,
@@ -61,23 +61,9 @@ if want ablation_reach; then
 fi
 
 if want ablation_push; then
-  for s in ${seeds//,/ }; do
-    for pair in default/rbsl wgcsl_reference/wgcsl; do
-      src="$root/figure3/${pair#*/}_push_0.5-0.5_s$s"
-      dest="$root/ablation_push/${pair%/*}/${pair#*/}_push_0.5-0.5_s$s"
-      [ -f "$dest/summary.json" ] && continue
-      if [ ! -f "$src/summary.json" ]; then
-        echo "studies.sh: $src is not a finished run: run the figure3 part (SEEDS=$seeds) first" >&2
-        exit 1
-      fi
-      mkdir -p "$(dirname "$dest")"
-      rm -rf "$dest" "$dest.tmp"
-      cp -r "$src" "$dest.tmp" && mv "$dest.tmp" "$dest"
-    done
-  done
-  $lab ablation "$root/ablation_push" --task push --mix 0.5-0.5 --preset small --seeds "$seeds" \
-    --only default,minus_td3bc,minus_unsafe_end,polyak_0.9
   $lab ablation "$root/ablation_push" --task push --mix 0.5-0.5 --preset small --seeds "$seeds"
+  $lab sweep --algos wgcsl --tasks push --mixes 0.5-0.5 --seeds "$seeds" --preset small \
+    --out "$root/ablation_push/wgcsl_reference"
 fi
 
 if want alpha0; then
@@ -119,6 +105,13 @@ if want publish; then
   if [ -d results/figure3 ]; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
     $lab plot results/figure3 --out results/figure3 --no-png
+  fi
+  if [ -d results/ablation_push ] && [ -d results/figure3 ]; then  # one config, two machines
+    for algo in rbsl wgcsl; do
+      sub=default; [ $algo = wgcsl ] && sub=wgcsl_reference
+      $py scripts/study_tables.py pair $algo push 0.5-0.5 "figure3 (session 4's machine)" results/figure3 \
+        "ablation_push/$sub (this study's machine)" "results/ablation_push/$sub"
+    done > results/ablation_push/machines.md
   fi
   if [ -d results/bf16_push ] && [ -d results/figure3 ]; then
     $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (default; figure3's runs)" results/figure3 \

@@ -109,6 +109,9 @@ def pair(algo: str, task: str, mix: str, a: tuple[str, Path], b: tuple[str, Path
             f"| {', '.join(f'{v:.2f}' for v in cx)} | {cx.mean():.2f} ± {cx.std():.2f} |"
         )
     (sa, ssa, ca, csa), (sb, ssb, cb, csb) = stats
+    if len(seeds) < 2:
+        one = f"- one seed: {b[0]} minus {a[0]} is {sb - sa:+.3f} in success, {cb - ca:+.2f} in cost"
+        return "\n".join(lines) + "\n\n" + one + "\n"
     verdicts = []
     for what, ma, sda, mb, sdb in (("success", sa, ssa, sb, ssb), ("cost return", ca, csa, cb, csb)):
         within = abs(mb - ma) <= max(sda, sdb)

@@ -148,3 +148,5 @@ def test_pair_table_sets_two_ways_seed_by_seed_with_the_spread_verdict(tmp_path:
     assert lines[3] == "| bf16 | 0.10, 0.20 | 0.150 ± 0.050 | 11.00, 13.00 | 12.00 ± 1.00 |"
     assert "- success: bf16 minus fp32 is -0.300, outside the seed-to-seed spread (the larger std: 0.050)" in lines
     assert "- cost return: bf16 minus fp32 is +1.000, within the seed-to-seed spread (the larger std: 1.000)" in lines
+    one = _study_tables().pair("wgcsl", "push", "0.5-0.5", ("b", tmp_path / "b"), ("b again", tmp_path / "b"))
+    assert one.splitlines()[-1] == "- one seed: b again minus b is +0.000 in success, +0.00 in cost"
