@@ -113,9 +113,14 @@ if want publish; then
         "ablation_push/$sub (this study's machine)" "results/ablation_push/$sub"
     done > results/ablation_push/machines.md
   fi
-  if [ -d results/bf16_push ] && [ -d results/figure3 ]; then
-    $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (default; figure3's runs)" results/figure3 \
-      "bf16=true" results/bf16_push > results/bf16_push/bf16.md
+  if [ -d results/bf16_push ] && [ -d results/figure3 ] && [ -d results/ablation_push ]; then
+    {  # float32 on bf16's machine: figure3's seeds 1-2 and the Push ablation's default seed 0; then figure3 alone
+      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (default), one machine" \
+        results/figure3,results/ablation_push/default "bf16=true" results/bf16_push
+      echo
+      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (figure3; seed 0 from another machine)" \
+        results/figure3 "bf16=true" results/bf16_push
+    } > results/bf16_push/bf16.md
   fi
   for study in ablation_reach ablation_push; do
     [ -d "results/$study" ] || continue

@@ -10,7 +10,8 @@ success. ``times`` reads ``summary.json`` (the run's own training time) and ``st
 (start and end of the last session): a study's wall time runs from its first start to its
 last end, so it counts the runs that shared the machine once. ``pair`` sets the final
 evaluations of one cell's runs under DIR_A (e.g. float32) beside those under DIR_B (e.g. bf16),
-seed by seed, and says for success and cost return whether B's mean is within the seed-to-seed
+seed by seed (DIR may be several folders, comma-separated: a later folder's run of a seed
+replaces an earlier one's), and says for success and cost return whether B's mean is within the seed-to-seed
 spread of A's: ``|mean_B - mean_A| <= max(std_A, std_B)`` (standard deviations over seeds).
 """
 
@@ -85,11 +86,12 @@ def times(studies: list[Path]) -> str:
 def pair(algo: str, task: str, mix: str, a: tuple[str, Path], b: tuple[str, Path]) -> str:
     """Markdown: one cell's final success and cost return per seed under two folders, and a verdict."""
     per: list[dict[int, tuple[float, float]]] = []
-    for _, root in (a, b):
+    for _, roots in (a, b):
         runs = {}
-        for r in collect(root):
-            if (r["algo"], r["task"], r["mix"]) == (algo, task, mix):
-                runs[int(r["seed"])] = (float(r["final"]["eval/success"]), float(r["final"]["eval/cost_return"]))
+        for root in str(roots).split(","):  # several folders: a later one's run of a seed replaces an earlier one's
+            for r in collect(Path(root)):
+                if (r["algo"], r["task"], r["mix"]) == (algo, task, mix):
+                    runs[int(r["seed"])] = (float(r["final"]["eval/success"]), float(r["final"]["eval/cost_return"]))
         per.append(runs)
     seeds = sorted(set(per[0]) & set(per[1]))
     if not seeds:
