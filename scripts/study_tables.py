@@ -96,8 +96,9 @@ def pair(algo: str, task: str, mix: str, a: tuple[str, Path], b: tuple[str, Path
     seeds = sorted(set(per[0]) & set(per[1]))
     if not seeds:
         sys.exit(f"study_tables.py pair: no seed of {algo} {task} {mix} is finished under both folders")
+    which = f"seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}"
     lines = [
-        f"| {PAPER_NAMES.get(algo, algo)}, {TASK_TITLES[task]} {mix}, seeds {', '.join(map(str, seeds))} "
+        f"| {PAPER_NAMES.get(algo, algo)}, {TASK_TITLES[task]} {mix}, {which} "
         "| success per seed | success | cost return per seed | cost return |",
         "|---|---|---|---|---|",
     ]
