@@ -14,10 +14,11 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from textual.widgets import DataTable, Input, Label, Select
+from textual.widgets import Input, Label, Select
 from tui_fixtures import make_datasets, make_gallery
 
 from rbsl_lab.tui.app import RbslApp
+from rbsl_lab.tui.widgets.table import Table
 
 SIZE = (120, 40)
 SnapCompare = Callable[..., bool]
@@ -34,7 +35,7 @@ def gallery(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> RbslApp:
 async def settled(pilot: Pilot[Any]) -> None:
     """Wait for the start-up work (the warm-up import, the run screen), then for the workers.
 
-    Textual's idle wait gives up after a second of CPU; the warm-up's torch import, landing
+    Textual's idle wait gives up after a second; the warm-up's torch import, landing
     between a key and the picture, once left a table drawn before its column widths were set.
     """
     app = pilot.app
@@ -52,18 +53,13 @@ async def settled(pilot: Pilot[Any]) -> None:
     last, still = "", 0
     for _ in range(300):
         shot = app.export_screenshot()
-        measured_all = all(measured(t) for t in app.screen.query(DataTable))
+        measured_all = not any(t.unmeasured for t in app.screen.query(Table))
         still = still + 1 if shot == last and measured_all else 0
         if still >= 3:
             return
         last = shot
         await pilot.pause(0.05)
     raise AssertionError("the screen did not settle in 300 looks")
-
-
-def measured(table: DataTable[Any]) -> bool:
-    """Whether the table has measured its columns for every cell it holds (Textual's own flags)."""
-    return not getattr(table, "_require_update_dimensions", False) and not getattr(table, "_updated_cells", ())
 
 
 def test_runs_screen(gallery: RbslApp, snap_compare: SnapCompare) -> None:

@@ -19,10 +19,15 @@ class Table(DataTable[Any]):
     idle costs one redraw of the rows in view.
     """
 
+    @property
+    def unmeasured(self) -> bool:
+        """Whether cells added or changed since the last idle event still wait to be measured."""
+        return bool(getattr(self, "_require_update_dimensions", False) or getattr(self, "_updated_cells", ()))
+
     async def _on_idle(self, event: events.Idle) -> None:
         # Textual calls every class's handler up the MRO, this one before DataTable's (which
         # measures): the caches are dropped just after it, as the next thing this widget does.
-        if getattr(self, "_require_update_dimensions", False) or getattr(self, "_updated_cells", ()):
+        if self.unmeasured:
             self.call_next(self._drop_caches)
 
     def _drop_caches(self) -> None:
