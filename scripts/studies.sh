@@ -20,8 +20,9 @@
 # alpha0:   RbSL without eq. 8's TD3+BC term (alpha 0) on the PickAndPlace 0.5-0.5 cell, where
 #           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
 # bf16_push: RbSL on the PushObstacle 0.5-0.5 cell at the small preset with --set bf16=true,
-#           seeds 0-2: issue 15's same-seed comparison at a size where bf16 is faster (published
-#           beside figure3's float32 runs of the same seeds as bf16.md).
+#           seeds 0-2: the same-seed comparison at a size where bf16 is faster (bf16.md: beside
+#           float32 runs of the same seeds, figure3's seeds 1-2 with ablation_push's seed 0, which
+#           came from bf16's machine, and beside figure3's alone).
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
 #           study's tables and figures into results/<study>/.
 set -euo pipefail
@@ -106,19 +107,19 @@ if want publish; then
     $lab tradeoff results/figure3 --out results/figure3 --no-png > /dev/null
     $lab plot results/figure3 --out results/figure3 --no-png
   fi
-  if [ -d results/ablation_push ] && [ -d results/figure3 ]; then  # one config, two machines
+  if [ -d results/ablation_push ] && [ -d results/figure3 ]; then  # one config, two runs (two machines here)
     for algo in rbsl wgcsl; do
       sub=default; [ $algo = wgcsl ] && sub=wgcsl_reference
-      $py scripts/study_tables.py pair $algo push 0.5-0.5 "figure3 (session 4's machine)" results/figure3 \
-        "ablation_push/$sub (this study's machine)" "results/ablation_push/$sub"
+      $py scripts/study_tables.py pair $algo push 0.5-0.5 "figure3's run" results/figure3 \
+        "ablation_push/$sub's run" "results/ablation_push/$sub"
     done > results/ablation_push/machines.md
   fi
   if [ -d results/bf16_push ] && [ -d results/figure3 ] && [ -d results/ablation_push ]; then
-    {  # float32 on bf16's machine: figure3's seeds 1-2 and the Push ablation's default seed 0; then figure3 alone
-      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (default), one machine" \
+    {  # float32 from bf16's machine first: figure3's seeds 1-2 and the Push ablation's default seed 0
+      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: figure3 s1-2, ablation_push s0" \
         results/figure3,results/ablation_push/default "bf16=true" results/bf16_push
       echo
-      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 (figure3; seed 0 from another machine)" \
+      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: figure3" \
         results/figure3 "bf16=true" results/bf16_push
     } > results/bf16_push/bf16.md
   fi
