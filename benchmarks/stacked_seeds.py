@@ -1,7 +1,7 @@
 """What stacking seeds into one batched model would buy: a critic update, S seeds apart vs stacked.
 
     .venv/bin/python benchmarks/stacked_seeds.py [--sizes tiny,budget,paper] [--seeds 3]
-        [--rounds 5] [--seconds 1.5]
+        [--rounds 5] [--seconds 1.5] [--profile]
 
 Issue 15 lists "several seeds of one cell stacked into one batched model" as a candidate to
 measure before building. Stacking does not change the floating-point work; it divides the
@@ -29,7 +29,9 @@ bit-identical path).
 It then times, on the tiny critic's parameters, ``torch.optim.Adam(fused=True).step()`` against
 the two calls that step makes (``torch._foreach_add_`` on the step counts, ``torch._fused_adam_``),
 to see what the optimiser's Python bookkeeping costs per step: the other overhead one could
-remove without stacking, bit-identically (the same kernel on the same tensors).
+remove without stacking, bit-identically (the same kernel on the same tensors). ``--profile``
+adds torch.profiler's table of one seed's tiny critic update (100 updates): the share of its
+CPU time in the matrix products (``aten::mm``, ``aten::addmm``), which stacking cannot divide.
 """
 
 from __future__ import annotations
@@ -179,6 +181,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=1.5)
+    ap.add_argument("--profile", action="store_true", help="also profile one seed's tiny critic update")
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
@@ -211,6 +214,27 @@ def main() -> None:
     print("seed-updates/s: one critic update of one seed; max |dw|: after 20 updates from the same start")
     step, direct = adam_overhead(SIZES["tiny"][0])
     print(f"tiny critic's Adam: step() {step:.0f} us, its two kernel calls alone {direct:.0f} us (median of 5 x 1000)")
+    if args.profile:
+        profile_tiny()
+
+
+def profile_tiny() -> None:
+    """torch.profiler's top operators of 100 tiny critic updates of one seed, and the products' share."""
+    from torch.profiler import ProfilerActivity, profile
+
+    hidden, batch = SIZES["tiny"]
+    way = Apart(apart_nets(1, hidden))
+    data = batches(1, batch, 16)
+    for i in range(20):
+        way.step(*data[i % len(data)])
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for i in range(100):
+            way.step(*data[i % len(data)])
+    events = prof.key_averages()
+    print(events.table(sort_by="self_cpu_time_total", row_limit=10))
+    total = sum(e.self_cpu_time_total for e in events)
+    products = sum(e.self_cpu_time_total for e in events if e.key in ("aten::mm", "aten::addmm"))
+    print(f"matrix products (aten::mm, aten::addmm): {100 * products / total:.0f} % of the update's CPU time")
 
 
 def adam_overhead(hidden: int) -> tuple[float, float]:
