@@ -38,10 +38,15 @@ async def header_after_late_measure(table: DataTable[Any]) -> str:
         return table.render_line(0).text
 
 
-@pytest.mark.parametrize(("make", "fresh"), [(Table, True), (DataTable, False)])
-async def test_the_header_follows_a_column_measured_after_a_frame(make: type[DataTable[Any]], fresh: bool) -> None:
-    header = await header_after_late_measure(make())
+async def test_the_header_follows_a_column_measured_after_a_frame() -> None:
+    header = await header_after_late_measure(Table())
     # "final" is wider than "eval": the measured header pads "eval" to five cells
-    assert header.startswith(" eval   cycle") is fresh
-    if not fresh:  # Textual's own table keeps the frame drawn before measuring (why Table exists)
-        assert header.startswith(" eval  cycle")
+    assert header.startswith(" eval   cycle")
+
+
+async def test_textual_datatable_keeps_the_frame_drawn_before_measuring() -> None:
+    """Why Table exists; should a later Textual redraw the header itself, this says so and skips."""
+    header = await header_after_late_measure(DataTable())
+    if header.startswith(" eval   cycle"):
+        pytest.skip("Textual's DataTable now redraws a header measured late: Table's cache drop is not needed")
+    assert header.startswith(" eval  cycle")
