@@ -7,8 +7,8 @@
 ``budget`` reads each run's final evaluation (``summary.json``) and each task's expert success
 from the dataset card in DATA_DIR (``<task>_expert.json``); the target is half the expert's
 success. ``times`` reads ``summary.json`` (the run's own training time) and ``status.json``
-(start and end of the last session): a study's wall time runs from its first start to its
-last end, so it counts the runs that shared the machine once. ``pair`` sets the final
+(start and end of the last session): a study's wall time is the union of its runs'
+start-to-end intervals, so runs that shared the machine count once. ``pair`` sets the final
 evaluations of one cell's runs under DIR_A (e.g. float32) beside those under DIR_B (e.g. bf16),
 seed by seed (DIR may be several folders, comma-separated: a later folder's run of a seed
 replaces an earlier one's), and says for success and cost return whether B's mean is within the seed-to-seed
@@ -83,13 +83,16 @@ def times(studies: list[Path]) -> str:
     return "\n".join(lines) + "\n\n" + "\n".join(totals) + "\n"
 
 
-def pair(algo: str, task: str, mix: str, a: tuple[str, Path], b: tuple[str, Path]) -> str:
-    """Markdown: one cell's final success and cost return per seed under two folders, and a verdict."""
+def pair(algo: str, task: str, mix: str, a: tuple[str, list[Path]], b: tuple[str, list[Path]]) -> str:
+    """Markdown: one cell's final success and cost return per seed under two sets of folders, and a verdict.
+
+    A later folder's run of a seed replaces an earlier folder's.
+    """
     per: list[dict[int, tuple[float, float]]] = []
     for _, roots in (a, b):
         runs = {}
-        for root in str(roots).split(","):  # several folders: a later one's run of a seed replaces an earlier one's
-            for r in collect(Path(root)):
+        for root in roots:
+            for r in collect(root):
                 if (r["algo"], r["task"], r["mix"]) == (algo, task, mix):
                     runs[int(r["seed"])] = (float(r["final"]["eval/success"]), float(r["final"]["eval/cost_return"]))
         per.append(runs)
@@ -133,7 +136,8 @@ def main(argv: list[str]) -> None:
         sys.stdout.write(times([Path(p) for p in argv[1:]]))
     elif argv[:1] == ["pair"] and len(argv) == 8:
         algo, task, mix, name_a, dir_a, name_b, dir_b = argv[1:]
-        sys.stdout.write(pair(algo, task, mix, (name_a, Path(dir_a)), (name_b, Path(dir_b))))
+        dirs_a, dirs_b = ([Path(d) for d in dirs.split(",")] for dirs in (dir_a, dir_b))
+        sys.stdout.write(pair(algo, task, mix, (name_a, dirs_a), (name_b, dirs_b)))
     else:
         sys.exit(__doc__)
 

@@ -140,7 +140,7 @@ def test_pair_table_sets_two_ways_seed_by_seed_with_the_spread_verdict(tmp_path:
     for seed, (s, c) in enumerate([(0.1, 11.0), (0.2, 13.0)]):  # seed 2 unfinished under b
         run(tmp_path / "b", seed, s, c)
     run(tmp_path / "b", 0, 0.9, 1.0, algo="wgcsl")  # another cell: left out
-    out = _study_tables().pair("rbsl", "push", "0.5-0.5", ("fp32", tmp_path / "a"), ("bf16", tmp_path / "b"))
+    out = _study_tables().pair("rbsl", "push", "0.5-0.5", ("fp32", [tmp_path / "a"]), ("bf16", [tmp_path / "b"]))
     lines = out.splitlines()
     assert lines[0].startswith("| RbSL, PushObstacle 0.5-0.5, seeds 0, 1 |")
     # by hand: a over seeds 0, 1: 0.45 +- 0.05, 11.00 +- 1.00; b: 0.15 +- 0.05, 12.00 +- 1.00
@@ -148,7 +148,7 @@ def test_pair_table_sets_two_ways_seed_by_seed_with_the_spread_verdict(tmp_path:
     assert lines[3] == "| bf16 | 0.10, 0.20 | 0.150 ± 0.050 | 11.00, 13.00 | 12.00 ± 1.00 |"
     assert "- success: bf16 minus fp32 is -0.300, outside the seed-to-seed spread (the larger std: 0.050)" in lines
     assert "- cost return: bf16 minus fp32 is +1.000, within the seed-to-seed spread (the larger std: 1.000)" in lines
-    one = _study_tables().pair("wgcsl", "push", "0.5-0.5", ("b", tmp_path / "b"), ("b again", tmp_path / "b"))
+    one = _study_tables().pair("wgcsl", "push", "0.5-0.5", ("b", [tmp_path / "b"]), ("b again", [tmp_path / "b"]))
     assert one.splitlines()[-1] == "- one seed: b again minus b is +0.000 in success, +0.00 in cost"
 
 
@@ -156,17 +156,17 @@ def test_machines_and_bf16_tables_rebuild() -> None:
     """results/ablation_push/machines.md and results/bf16_push/bf16.md from the committed run files."""
     mod = _study_tables()
     machines = "".join(
-        mod.pair(algo, "push", "0.5-0.5", ("figure3's run", RESULTS / "figure3"),
-                 (f"ablation_push/{sub}'s run", RESULTS / "ablation_push" / sub))
+        mod.pair(algo, "push", "0.5-0.5", ("figure3's run", [RESULTS / "figure3"]),
+                 (f"ablation_push/{sub}'s run", [RESULTS / "ablation_push" / sub]))
         for algo, sub in (("rbsl", "default"), ("wgcsl", "wgcsl_reference"))
     )  # fmt: skip
     assert machines == (RESULTS / "ablation_push" / "machines.md").read_text()
-    one_machine = f"{RESULTS / 'figure3'},{RESULTS / 'ablation_push' / 'default'}"
+    one_machine = [RESULTS / "figure3", RESULTS / "ablation_push" / "default"]
     bf16 = (
         mod.pair("rbsl", "push", "0.5-0.5", ("float32: figure3 s1-2, ablation_push s0", one_machine),
-                 ("bf16=true", RESULTS / "bf16_push"))
+                 ("bf16=true", [RESULTS / "bf16_push"]))
         + "\n"
-        + mod.pair("rbsl", "push", "0.5-0.5", ("float32: figure3", RESULTS / "figure3"),
-                   ("bf16=true", RESULTS / "bf16_push"))
+        + mod.pair("rbsl", "push", "0.5-0.5", ("float32: figure3", [RESULTS / "figure3"]),
+                   ("bf16=true", [RESULTS / "bf16_push"]))
     )  # fmt: skip
     assert bf16 == (RESULTS / "bf16_push" / "bf16.md").read_text()
