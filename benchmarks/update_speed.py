@@ -10,9 +10,15 @@ both sides: the release's size). Paths, per size:
 * one thread: ``before`` (the code at ``--against``, default the last commit before the
   bit-identical speed-ups), ``heap_off`` (this tree with glibc's default heap,
   ``RBSL_LAB_KEEP_HEAP=0``; see ``rbsl_lab/heap.py``), ``default`` (this tree: the same floats
-  as ``before``), ``bf16``;
-* two cores: ``before`` and ``default`` and ``bf16`` with two torch threads, then
-  ``side_threads`` (one thread per side) and ``bf16+side_threads``.
+  as ``before``), ``bf16``, ``onednn`` (the linear layers on oneDNN's float32 kernels,
+  :mod:`rbsl_lab.algos.onednn`);
+* two cores: ``before``, ``default``, ``bf16`` and ``onednn`` with two torch threads, then
+  ``side_threads`` (one thread per side), ``bf16+side_threads`` and ``onednn+side_threads``.
+
+``--clock wall`` (default) times each cell by the wall clock. ``--clock cpu`` times it by the
+cell's own CPU seconds instead, which another process's load inflates far less (on a machine
+whose cores are busy with training, a one-thread cell's wall time includes its waits for a
+core); it is a one-thread measure, so with it the two-core rows are left out.
 
 An "update" is one gradient step of one side (goal: critic + actor; recovery: Q_r + Q_C +
 pi_r), counted as the release counts them (its RbSL cycle is 30 recovery + 20 goal updates).
@@ -20,7 +26,10 @@ Every cell runs in its own process (fresh allocator, fresh threads) on a synthet
 of 400 episodes with the real shapes; cells are interleaved by size. The machine is shared:
 the load average is printed, and ratios within one size are the numbers to read. The release's
 RbSL at its own size: 12.4 updates/s on one thread (measured beside rbsl_lab, issue 15), ~15
-on two (../shared/STACK.md).
+on two (../shared/STACK.md). ``vs release`` divides by those rates, measured on another day;
+``via before`` (paper size, one thread) is a same-run ratio instead: the path's rate over
+``before``'s in this run, times 25.9 / 12.4, the rates of rbsl_lab at the time (``before`` is the
+code of then, before the speed-ups) and of the release measured side by side in issue 15.
 """
 
 from __future__ import annotations
@@ -40,6 +49,8 @@ import numpy as np
 #: The last commit before the bit-identical speed-ups (in-place ReLU, shared inputs, row gathers).
 DEFAULT_AGAINST = "8bd6703"
 RELEASE_UPDATES_PER_S = {1: 12.4, 2: 15.0}
+#: rbsl_lab's rate over the release's, one thread, paper size, measured side by side (issue 15).
+BEFORE_OVER_RELEASE = 25.9 / 12.4
 SIZES: dict[str, tuple[str, dict[str, Any]]] = {
     "tiny": ("tiny", {}),
     "budget": ("tiny", {"hidden": 256}),
@@ -52,11 +63,14 @@ PATHS: list[tuple[str, str, int, dict[str, bool]]] = [
     ("heap_off", "new", 1, {"keep_heap": False}),
     ("default", "new", 1, {}),
     ("bf16", "new", 1, {"bf16": True}),
+    ("onednn", "new", 1, {"onednn": True}),
     ("before", "before", 2, {}),
     ("default", "new", 2, {}),
     ("bf16", "new", 2, {"bf16": True}),
+    ("onednn", "new", 2, {"onednn": True}),
     ("side_threads", "new", 1, {"side_threads": True}),
     ("bf16+side_threads", "new", 1, {"bf16": True, "side_threads": True}),
+    ("onednn+side_threads", "new", 1, {"onednn": True, "side_threads": True}),
 ]
 
 
@@ -85,8 +99,13 @@ def synthetic_push(n: int = 400, seed: int = 0) -> Any:
     )
 
 
-def measure_cell(algo: str, size: str, threads: int, switches: dict[str, Any], seconds: float) -> dict[str, Any]:
-    """Updates/s of ``algo`` at ``size`` (in this process: call it from a fresh one)."""
+def measure_cell(
+    algo: str, size: str, threads: int, switches: dict[str, Any], seconds: float, clock: str = "wall"
+) -> dict[str, Any]:
+    """Updates/s of ``algo`` at ``size`` (in this process: call it from a fresh one).
+
+    ``clock``: ``wall`` (``time.perf_counter``) or ``cpu`` (``time.process_time``).
+    """
     import torch
 
     import rbsl_lab
@@ -107,20 +126,21 @@ def measure_cell(algo: str, size: str, threads: int, switches: dict[str, Any], s
         return run.recovery_sampler.sample(run.rng, cfg.recovery_batch_size)
 
     rec = rec_batch if run.recovery_sampler else None
+    now = time.perf_counter if clock == "wall" else time.process_time
     run.agent.train_cycle(goal_batch, rec)  # warm up
-    cycles, t0 = 0, time.perf_counter()
-    while cycles < 2 or time.perf_counter() - t0 < seconds:
+    cycles, t0 = 0, now()
+    while cycles < 2 or now() - t0 < seconds:
         run.agent.train_cycle(goal_batch, rec)
         cycles += 1
-    ups = cycles * cfg.updates_per_cycle / (time.perf_counter() - t0)
+    ups = cycles * cfg.updates_per_cycle / (now() - t0)
     return {"updates_per_s": ups, "source": str(Path(rbsl_lab.__file__).parent)}
 
 
 def _worker(args: argparse.Namespace) -> None:
-    src, algo, size, threads, switches, seconds = json.loads(args.cell)
+    src, algo, size, threads, switches, seconds, clock = json.loads(args.cell)
     if src:
         sys.path.insert(0, src)
-    print(json.dumps(measure_cell(algo, size, threads, switches, seconds)))
+    print(json.dumps(measure_cell(algo, size, threads, switches, seconds, clock)))
 
 
 def _before_tree(rev: str, into: Path) -> Path:
@@ -131,8 +151,10 @@ def _before_tree(rev: str, into: Path) -> Path:
     return into
 
 
-def _run_cell(src: str, algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float) -> float:
-    cell = json.dumps([src, algo, size, threads, switches, seconds])
+def _run_cell(
+    src: str, algo: str, size: str, threads: int, switches: dict[str, bool], seconds: float, clock: str
+) -> float:
+    cell = json.dumps([src, algo, size, threads, switches, seconds, clock])
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     env["RBSL_LAB_KEEP_HEAP"] = "1" if switches.get("keep_heap", True) else "0"  # not the caller's
     proc = subprocess.run(
@@ -155,26 +177,32 @@ def main() -> None:
     parser.add_argument("--against", default=DEFAULT_AGAINST, help="git revision of 'before' ('' to skip it)")
     parser.add_argument("--repeats", type=int, default=1, help="rounds per cell (the median is printed)")
     parser.add_argument("--cores", default="1,2", help="which rows: one-thread (1), two-core (2) or both")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall", help="time cells by wall or CPU seconds")
     parser.add_argument("--cell", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.cell:
         _worker(args)
         return
-    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; algo {args.algo}")
+    cores_wanted = args.cores.split(",")
+    if args.clock == "cpu" and "2" in cores_wanted:
+        cores_wanted = ["1"]
+        print("--clock cpu: one-thread rows only (CPU seconds are not a two-core rate)")
+    load = os.getloadavg()[0]
+    print(f"load average at start: {load:.2f} on {os.cpu_count()} CPUs; algo {args.algo}; clock {args.clock}")
     with tempfile.TemporaryDirectory(prefix="update_speed_") as tmp:
         before_src = str(_before_tree(args.against, Path(tmp))) if args.against else None
         print(f"{'size':<8}{'cores':>6}  {'path':<20}{'updates/s':>10}", end="")
-        print(f"{'vs before':>11}{'vs default':>12}{'vs release':>12}")
+        print(f"{'vs before':>11}{'vs default':>12}{'vs release':>12}{'via before':>12}")
         for size in args.sizes.split(","):
             rates: dict[tuple[str, int], list[float]] = {}
             for _ in range(args.repeats):
                 for label, source, threads, switches in PATHS:
                     if source == "before" and before_src is None:
                         continue
-                    if str(2 if threads == 2 or switches.get("side_threads") else 1) not in args.cores.split(","):
+                    if str(2 if threads == 2 or switches.get("side_threads") else 1) not in cores_wanted:
                         continue
                     src = before_src if source == "before" else ""
-                    ups = _run_cell(src or "", args.algo, size, threads, switches, args.seconds)
+                    ups = _run_cell(src or "", args.algo, size, threads, switches, args.seconds, args.clock)
                     cores = 2 if threads == 2 or switches.get("side_threads") else 1
                     rates.setdefault((label, cores), []).append(ups)
             for (label, cores), values in rates.items():
@@ -183,8 +211,11 @@ def main() -> None:
                 default = float(np.median(rates[("default", cores)]))
                 vs_before = f"{ups / float(np.median(before)):.2f}x" if before else "-"
                 vs_release = f"{ups / RELEASE_UPDATES_PER_S[cores]:.2f}x" if size == "paper" else "-"
+                via = "-"
+                if size == "paper" and cores == 1 and before:
+                    via = f"{ups / float(np.median(before)) * BEFORE_OVER_RELEASE:.2f}x"
                 row = f"{size:<8}{cores:>6}  {label:<20}{ups:>10.1f}"
-                print(f"{row}{vs_before:>11}{ups / default:>11.2f}x{vs_release:>12}", flush=True)
+                print(f"{row}{vs_before:>11}{ups / default:>11.2f}x{vs_release:>12}{via:>12}", flush=True)
 
 
 if __name__ == "__main__":

@@ -280,6 +280,7 @@ _SETS: list[tuple[str, str]] = [
     ("baw_delta=-1", "baw_delta must be in [0, 100]"),
     ("use_eps=maybe", "use_eps must be true or false"),
     ("bf16=2", "bf16 must be true or false"),
+    ("onednn=fast", "onednn must be true or false"),
     ("pid=yes", "pid must be true or false"),
     ("neg_penalty=huge", "neg_penalty must be one of zero_target, linear"),
     ("shaping=x", "shaping must be one of paper, release"),

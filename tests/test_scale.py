@@ -1,4 +1,4 @@
-"""Scale: the speed switches (bf16, side threads), Ray sweeps, Minari export/import, TensorBoard files."""
+"""Scale: the speed switches (bf16, oneDNN, side threads), Ray sweeps, Minari export/import, TensorBoard files."""
 
 from __future__ import annotations
 
@@ -14,11 +14,13 @@ import pytest
 import torch
 
 from rbsl_lab.algos.config import resolve_config
-from rbsl_lab.algos.nets import Critic, Normalizer, mlp, set_bf16
+from rbsl_lab.algos import onednn
+from rbsl_lab.algos.nets import Critic, Normalizer, mlp, set_bf16, set_onednn
 from rbsl_lab.algos.recovery import sample_negative_actions
 from rbsl_lab.data import save
 from rbsl_lab.data.catalog import shipped_datasets_dir
 from rbsl_lab.data.collect import CollectConfig, collect
+from rbsl_lab.errors import InvalidOptionError
 from rbsl_lab.runs import read_metrics
 from rbsl_lab.sweep import plan, run_sweep
 from rbsl_lab.train import resume, train
@@ -68,6 +70,56 @@ def test_bf16_mlp_keeps_float32_weights_and_outputs_and_changes_the_floats(one_t
     assert torch.equal(net(x), y32)
 
 
+needs_onednn = pytest.mark.skipif(not onednn.available(), reason="this torch build has no oneDNN (MKL-DNN)")
+
+
+@needs_onednn
+def test_onednn_linear_equals_f_linear_with_its_gradients(one_torch_thread: None) -> None:
+    torch.manual_seed(5)
+    w = torch.randn(256, 41, requires_grad=True)
+    b = torch.randn(256, requires_grad=True)
+    for shape in ((300, 41), (2, 7, 41)):
+        x = torch.randn(*shape, requires_grad=True)
+        grads = []
+        for fn in (torch.nn.functional.linear, onednn.linear):
+            y = fn(x, w, b)
+            (y.square() * torch.linspace(-1, 1, 256)).sum().backward()
+            assert x.grad is not None and w.grad is not None and b.grad is not None
+            grads.append((y.detach(), x.grad.clone(), w.grad.clone(), b.grad.clone()))
+            x.grad = w.grad = b.grad = None
+        for ref, got in zip(*grads, strict=True):
+            assert got.shape == ref.shape
+            assert torch.allclose(got, ref, rtol=1e-5, atol=1e-4 * float(ref.abs().max()))
+    # no bias, and no gradient asked for the input (a network's first layer)
+    x = torch.randn(64, 41)
+    y = onednn.linear(x, w)
+    y.sum().backward()
+    assert torch.allclose(y, x @ w.t(), atol=1e-4) and w.grad is not None
+    assert torch.allclose(w.grad, torch.ones(64, 256).t() @ x, atol=1e-3)
+    # deterministic: the same inputs, the same floats
+    assert torch.equal(onednn.linear(x, w, b), onednn.linear(x, w, b))
+
+
+@needs_onednn
+def test_onednn_mlp_keeps_float32_and_switches_back(one_torch_thread: None) -> None:
+    torch.manual_seed(0)
+    net = mlp(41, 1, 256, 3)
+    x = torch.randn(64, 41)
+    y32 = net(x)
+    set_onednn(net, True)
+    y = net(x)
+    assert y.dtype == torch.float32 and torch.allclose(y, y32, rtol=1e-5, atol=1e-5)
+    set_onednn(net, False)
+    assert torch.equal(net(x), y32)
+
+
+def test_onednn_without_onednn_is_one_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(onednn, "available", lambda: False)
+    with pytest.raises(InvalidOptionError, match="onednn=true needs a torch build with oneDNN"):
+        set_onednn(mlp(4, 1, 8, 1), True)
+    set_onednn(mlp(4, 1, 8, 1), False)  # switching it off needs nothing
+
+
 def test_critic_value_on_shared_features_equals_forward(one_torch_thread: None) -> None:
     torch.manual_seed(1)
     obs_norm = Normalizer(torch.randn(10), torch.rand(10) + 0.5)
@@ -81,10 +133,28 @@ def test_critic_value_on_shared_features_equals_forward(one_torch_thread: None) 
     assert torch.equal(plain, shared)
 
 
-@pytest.mark.parametrize(("algo", "switch"), [("rbsl", "bf16"), ("wgcsl", "bf16"), ("rbsl", "side_threads")])
+@pytest.mark.parametrize(
+    ("algo", "switch"),
+    [
+        ("rbsl", "bf16"),
+        ("wgcsl", "bf16"),
+        ("rbsl", "side_threads"),
+        pytest.param("rbsl", "onednn", marks=needs_onednn),
+        pytest.param("wgcsl", "onednn", marks=needs_onednn),
+    ],
+)
 def test_speed_switch_same_seed_same_metrics_and_resume(
-    algo: str, switch: str, data_dir: Path, tmp_path: Path, one_torch_thread: None
+    algo: str, switch: str, data_dir: Path, tmp_path: Path, one_torch_thread: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    products = [0]
+    if switch == "onednn":  # count oneDNN's products, to see that the switch reaches every network
+        kernel = onednn._product
+
+        def counted(a: torch.Tensor, w: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+            products[0] += 1
+            return kernel(a, w, bias)
+
+        monkeypatch.setattr(onednn, "_product", counted)
     overrides: dict[str, Any] = {switch: True}
     cfg = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke", **overrides)
     train(cfg, tmp_path / "a", data_dir)
@@ -95,6 +165,12 @@ def test_speed_switch_same_seed_same_metrics_and_resume(
         train(cfg, tmp_path / "killed", data_dir, stop_after=5)
     resume(tmp_path / "killed")
     assert (tmp_path / "killed" / "metrics.jsonl").read_text() == a
+    if switch == "onednn":
+        # every linear layer's forward and backward went through oneDNN (four networks per
+        # side, three products per layer and update); whether its last bits differ from
+        # MKL's at the smoke size depends on the CPU, so the floats are not compared
+        assert products[0] > 1000
+        return
     plain = resolve_config(algo, "reach", "0.5-0.5", seed=3, preset="smoke")
     train(plain, tmp_path / "plain", data_dir)
     same_floats = (tmp_path / "plain" / "metrics.jsonl").read_text() == a

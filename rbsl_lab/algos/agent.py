@@ -23,7 +23,7 @@ from rbsl_lab.algos.batch import Batch
 from rbsl_lab.algos.config import TrainConfig
 from rbsl_lab.algos.goal_policy import GoalPolicy
 from rbsl_lab.algos.gofar import GoFAR
-from rbsl_lab.algos.nets import Normalizer, set_bf16
+from rbsl_lab.algos.nets import Normalizer, set_bf16, set_onednn
 from rbsl_lab.algos.recovery_policy import RecoveryPolicy
 from rbsl_lab.algos.switching import switch, switched_action
 
@@ -74,6 +74,7 @@ class Agent(nn.Module):
             self.goal = GoalPolicy(cfg, obs_norm, goal_norm)
         self.recovery = RecoveryPolicy(cfg, obs_norm, goal_norm, generator) if cfg.algo == "rbsl" else None
         set_bf16(self, cfg.bf16)
+        set_onednn(self, cfg.onednn)
         self._side_pool: ThreadPoolExecutor | None = None
 
     def train_cycle(

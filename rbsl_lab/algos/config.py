@@ -164,6 +164,13 @@ class TrainConfig:
             instructions, slower at 3 x 128 (``benchmarks/update_speed.py``); it changes the
             floats, so it is off by default (the README reports a 3-seed same-seed comparison).
             Allowed: true or false.
+        onednn: Run the networks' linear layers (forward and backward) on oneDNN's float32
+            kernels instead of MKL's (:mod:`rbsl_lab.algos.onednn`). On CPUs where MKL takes a
+            slower path (AMD: AVX2 where oneDNN runs AVX-512) this is faster at 3 x 256 and
+            slower at 3 x 128 (``benchmarks/update_speed.py``); the same float32 math summed in
+            another order changes the last bits, so it is off by default (README "Faster
+            updates").
+            Allowed: true or false.
         side_threads: RbSL: run a cycle's recovery updates and goal updates at the same time on
             two threads (``threads`` torch threads each). Both sides' batches are drawn first, in
             the order a sequential cycle draws them, and the sides share no tensor, so the
@@ -228,6 +235,7 @@ class TrainConfig:
     lagrange_init: float = 10.0
     threads: int = 1
     bf16: bool = False
+    onednn: bool = False
     side_threads: bool = False
     tensorboard: bool = False
 

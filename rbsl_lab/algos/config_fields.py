@@ -183,6 +183,7 @@ FIELD_RULES: dict[str, FieldRule] = {
     "lagrange_init": _WEIGHT,
     "threads": _int(1, 256),
     "bf16": _BOOL,
+    "onednn": _BOOL,
     "side_threads": _BOOL,
     "tensorboard": _BOOL,
 }

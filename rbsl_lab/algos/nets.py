@@ -11,7 +11,9 @@ layer; the same floats), and the networks of one side share one normalised input
 (:meth:`Actor.features`) instead of normalising the same batch once per network. With
 :func:`set_bf16` the hidden layers run under bfloat16 autocast while the weights, the output
 layer (the Q heads and the actor's pre-tanh layer) and every loss stay float32
-(``TrainConfig.bf16``, off by default: it changes the floats).
+(``TrainConfig.bf16``, off by default: it changes the floats). With :func:`set_onednn` the
+linear layers run on oneDNN's float32 kernels instead of MKL's (``TrainConfig.onednn``, off by
+default: the same math summed in another order).
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from typing import TypeVar
 
 import torch
 from torch import Tensor, nn
+
+from rbsl_lab.algos import onednn
 
 OBS_CLIP = 200.0
 NORM_CLIP = 5.0
@@ -56,17 +60,30 @@ class Normalizer(nn.Module):
 
 
 class MLP(nn.Sequential):
-    """A stack of layers whose hidden part can run under bfloat16 autocast (``bf16``).
+    """A stack of layers that can run under bfloat16 autocast or on oneDNN's float32 kernels.
 
-    The state dict is that of the plain ``nn.Sequential`` (``0.weight``, ...). With ``bf16``
-    false (the default) the forward pass is exactly ``nn.Sequential``'s.
+    The state dict is that of the plain ``nn.Sequential`` (``0.weight``, ...). With ``bf16`` and
+    ``onednn`` false (the default) the forward pass is exactly ``nn.Sequential``'s. ``bf16`` runs
+    the hidden layers under bfloat16 autocast; ``onednn`` runs the linear layers on
+    :mod:`rbsl_lab.algos.onednn` (with both on, the output layer only).
     """
 
     bf16: bool = False
+    onednn: bool = False
+
+    def _head(self, head: nn.Module, x: Tensor) -> Tensor:
+        if self.onednn and isinstance(head, nn.Linear):
+            return onednn.linear(x, head.weight, head.bias)
+        y: Tensor = head(x)
+        return y
 
     def forward(self, x: Tensor) -> Tensor:
         """Outputs ``(B, out_dim)`` for inputs ``(B, in_dim)``; float32 either way."""
         if not self.bf16:
+            if self.onednn:
+                for m in self:
+                    x = onednn.linear(x, m.weight, m.bias) if isinstance(m, nn.Linear) else m(x)
+                return x
             for m in self:  # nn.Sequential's forward
                 x = m(x)
             return x
@@ -74,8 +91,7 @@ class MLP(nn.Sequential):
         with torch.autocast("cpu", dtype=torch.bfloat16):
             for m in body:
                 x = m(x)
-        y: Tensor = head(x.float())
-        return y
+        return self._head(head, x.float())
 
 
 def mlp(in_dim: int, out_dim: int, hidden: int, layers: int) -> MLP:
@@ -99,6 +115,19 @@ def set_bf16(module: nn.Module, on: bool) -> None:
     for m in module.modules():
         if isinstance(m, MLP):
             m.bf16 = on
+
+
+def set_onednn(module: nn.Module, on: bool) -> None:
+    """Run the linear layers of every :class:`MLP` inside ``module`` on oneDNN's kernels or not.
+
+    Raises:
+        InvalidOptionError: ``on`` with a torch build that lacks oneDNN.
+    """
+    if on:
+        onednn.require()
+    for m in module.modules():
+        if isinstance(m, MLP):
+            m.onednn = on
 
 
 class Actor(nn.Module):
