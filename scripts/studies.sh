@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The studies of results/ (two runs at a time on 2 cores). Finished runs are skipped and killed
 # ones resumed, so any part can be rerun after a stop.
-#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|ablation_push|alpha0|bf16_push|publish|all]
+#   bash scripts/studies.sh [ROOT] [cache|budget|figure3|tradeoff|ablation_reach|ablation_push|alpha0|bf16_push|onednn_push|publish|all]
 #   (default: runs/studies all)
 # cache:    the small preset's datasets (2,000 episodes per task and policy) into the local cache,
 #           each checked against rbsl_lab/reference/small_datasets.sha256.
@@ -23,6 +23,8 @@
 #           seeds 0-2: the same-seed comparison at a size where bf16 is faster (bf16.md: beside
 #           float32 runs of the same seeds, figure3's seeds 1-2 with ablation_push's seed 0, which
 #           came from bf16's machine, and beside figure3's alone).
+# onednn_push: the same with --set onednn=true (linear layers on oneDNN's float32 kernels), seeds
+#           0-2, beside float32 on MKL of the same machine: the Push ablation's default runs.
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
 #           study's tables and figures into results/<study>/.
 set -euo pipefail
@@ -78,8 +80,13 @@ if want bf16_push; then
     --out "$root/bf16_push"
 fi
 
+if want onednn_push; then
+  $lab sweep --algos rbsl --tasks push --mixes 0.5-0.5 --seeds 0,1,2 --preset small --set onednn=true \
+    --out "$root/onednn_push"
+fi
+
 if want publish; then
-  for study in budget figure3 ablation_reach ablation_push figure3_alpha0 bf16_push; do
+  for study in budget figure3 ablation_reach ablation_push figure3_alpha0 bf16_push onednn_push; do
     [ -d "$root/$study" ] || continue
     out="results/$study"
     rm -rf "$out"
@@ -122,6 +129,10 @@ if want publish; then
       $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: figure3" \
         results/figure3 "bf16=true" results/bf16_push
     } > results/bf16_push/bf16.md
+  fi
+  if [ -d results/onednn_push ] && [ -d results/ablation_push ]; then  # MKL's float32 of onednn's machine
+    $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32 on MKL: ablation_push default" \
+      results/ablation_push/default "onednn=true" results/onednn_push > results/onednn_push/onednn.md
   fi
   for study in ablation_reach ablation_push; do
     [ -d "results/$study" ] || continue
