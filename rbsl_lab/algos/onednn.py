@@ -76,9 +76,11 @@ def linear(x: Tensor, weight: Tensor, bias: Tensor | None = None) -> Tensor:
     Returns:
         ``(..., N)``: ``x @ weight.T + bias``, equal to ``F.linear``'s up to float32 rounding.
     """
-    if x.dim() == 2:
-        y: Tensor = _Linear.apply(x, weight, bias)  # type: ignore[no-untyped-call]
-        return y
-    flat = x.reshape(-1, x.shape[-1])
-    out: Tensor = _Linear.apply(flat, weight, bias)  # type: ignore[no-untyped-call]
-    return out.reshape(*x.shape[:-1], weight.shape[0])
+    flat = x if x.dim() == 2 else x.reshape(-1, x.shape[-1])
+    tracked = torch.is_grad_enabled() and (
+        x.requires_grad or weight.requires_grad or (bias is not None and bias.requires_grad)
+    )
+    # no gradient wanted (target networks, the negative-action candidates): the kernel alone,
+    # without the autograd function's bookkeeping
+    out: Tensor = _Linear.apply(flat, weight, bias) if tracked else _product(flat, weight, bias)  # type: ignore[no-untyped-call]
+    return out if x.dim() == 2 else out.reshape(*x.shape[:-1], weight.shape[0])
