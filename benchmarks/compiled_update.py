@@ -29,12 +29,11 @@ from __future__ import annotations
 
 import argparse
 import copy
-import statistics
 import time
 from collections.abc import Callable
 
 import torch
-from stacked_seeds import GAMMA, SIZES, apart_nets, batches, polyak
+from stacked_seeds import GAMMA, SIZES, alternate, apart_nets, batches, polyak
 from torch import Tensor, nn
 
 from rbsl_lab.heap import keep_freed_memory
@@ -68,15 +67,6 @@ class Update:
         polyak(self.target, self.net)
 
 
-def rate(way: Update, data: list[tuple[Tensor, Tensor, Tensor]], seconds: float, start: int) -> tuple[float, int]:
-    """Updates per CPU second over at least ``seconds``, and the next batch index."""
-    t0, i = time.process_time(), start
-    while time.process_time() - t0 < seconds:
-        way.step(*data[i % len(data)])
-        i += 1
-    return (i - start) / (time.process_time() - t0), i
-
-
 def main() -> None:
     """Print, per size, eager and compiled updates/s, their ratio, the compile time and max |dw|."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -103,13 +93,7 @@ def main() -> None:
         for i in (1, 2):  # warm up both: allocator, kernels
             eager.step(*data[i])
             compiled.step(*data[i])
-        ie = ic = 3
-        rates_e, rates_c = [], []
-        for _ in range(args.rounds):
-            re, ie = rate(eager, data, args.seconds, ie)
-            rc, ic = rate(compiled, data, args.seconds, ic)
-            rates_e.append(re)
-            rates_c.append(rc)
+        me, mc = alternate(eager, compiled, data, args.rounds, args.seconds, start=3)
         # the same number of steps on both, from the same start, for the weight comparison
         check_e, check_c = Update(net, td_loss), Update(net, compiled_loss)
         for i in range(20):
@@ -117,7 +101,6 @@ def main() -> None:
             check_c.step(*data[i % len(data)])
         pairs = zip(check_e.net.parameters(), check_c.net.parameters(), strict=True)
         dw = max((a - c).abs().max().item() for a, c in pairs)
-        me, mc = statistics.median(rates_e), statistics.median(rates_c)
         print(f"{size:8s} {hidden:6d} {batch:6d} {me:8.1f}/s {mc:8.1f}/s {mc / me:6.2f}x {compile_s:7.1f}s {dw:10.2e}")
     print("updates/s: one critic update; compile: the first compiled step's wall time; "
           "max |dw|: after 20 updates from the same start")  # fmt: skip

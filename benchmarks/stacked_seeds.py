@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import Protocol
 
 import torch
 from torch import Tensor, nn
@@ -164,7 +165,14 @@ class StackedUpdate:
 Batch = tuple[Tensor, Tensor, Tensor]
 
 
-def rate(way: Apart | StackedUpdate, data: list[Batch], seconds: float, start: int) -> tuple[float, int]:
+class Stepper(Protocol):
+    """Anything that makes one update on a batch ``(S, B, .)`` (``Apart``, ``StackedUpdate``...)."""
+
+    def step(self, x: Tensor, x2: Tensor, r: Tensor) -> None:
+        """One update."""
+
+
+def rate(way: Stepper, data: list[Batch], seconds: float, start: int) -> tuple[float, int]:
     """Seed-updates per CPU second over at least ``seconds``, and the next batch index."""
     seeds = data[0][0].shape[0]
     t0, i = time.process_time(), start
@@ -172,6 +180,20 @@ def rate(way: Apart | StackedUpdate, data: list[Batch], seconds: float, start: i
         way.step(*data[i % len(data)])
         i += 1
     return seeds * (i - start) / (time.process_time() - t0), i
+
+
+def alternate(
+    a: Stepper, b: Stepper, data: list[Batch], rounds: int, seconds: float, start: int
+) -> tuple[float, float]:
+    """The median seed-updates/s of ``a`` and of ``b`` over ``rounds`` rounds that alternate them."""
+    ia = ib = start
+    rates_a, rates_b = [], []
+    for _ in range(rounds):
+        ra, ia = rate(a, data, seconds, ia)
+        rb, ib = rate(b, data, seconds, ib)
+        rates_a.append(ra)
+        rates_b.append(rb)
+    return statistics.median(rates_a), statistics.median(rates_b)
 
 
 def main() -> None:
@@ -196,20 +218,13 @@ def main() -> None:
         for i in range(3):  # warm up both: allocator, kernels
             apart.step(*data[i])
             stacked.step(*data[i])
-        ia = is_ = 3
-        rates_a, rates_s = [], []
-        for _ in range(args.rounds):
-            ra, ia = rate(apart, data, args.seconds, ia)
-            rs, is_ = rate(stacked, data, args.seconds, is_)
-            rates_a.append(ra)
-            rates_s.append(rs)
+        ma, ms = alternate(apart, stacked, data, args.rounds, args.seconds, start=3)
         # the same number of steps on both, from the same start, for the weight comparison
         check_a, check_s = Apart(nets), StackedUpdate(nets)
         for i in range(20):
             check_a.step(*data[i % len(data)])
             check_s.step(*data[i % len(data)])
         dw = max((a - s).abs().max().item() for a, s in zip(check_a.weights(), check_s.weights(), strict=True))
-        ma, ms = statistics.median(rates_a), statistics.median(rates_s)
         print(f"{size:8s} {hidden:6d} {batch:6d} {ma:10.1f}/s {ms:10.1f}/s {ms / ma:6.2f}x {dw:10.2e}")
     print("seed-updates/s: one critic update of one seed; max |dw|: after 20 updates from the same start")
     step, direct = adam_overhead(SIZES["tiny"][0])
