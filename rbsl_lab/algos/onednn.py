@@ -8,8 +8,8 @@ layer shapes of a 3 x 256 network (``benchmarks/gemm_kernels.py``).
 
 :func:`linear` is ``x @ w.T + b`` with the three products of a layer's forward and backward
 (``y = x w^T + b``, ``dx = dy w``, ``dw = dy^T x``, ``db = sum dy``) on oneDNN, through
-``torch.ops.mkldnn._linear_pointwise``: the fused linear kernel that torch's own compiler
-(Inductor) calls for CPU float32 linears. It is the same float32 math, but oneDNN sums the
+``torch.ops.mkldnn._linear_pointwise`` (oneDNN's linear kernel, a private op that torch's
+compiler, Inductor, also calls for some CPU linears). It is the same float32 math, but oneDNN sums the
 products in another order than MKL, so the last bits differ and so do trained runs (as between
 two machine types; README "Same seed, same result: on one machine type"). That is why it is a
 switch, off by default. Runs with it on are deterministic: the same seed gives the same floats.
