@@ -164,8 +164,9 @@ class TrainConfig:
             instructions, slower at 3 x 128 (``benchmarks/update_speed.py``); it changes the
             floats, so it is off by default (the README reports a 3-seed same-seed comparison).
             Allowed: true or false.
-        onednn: Run the networks' linear layers (forward and backward) on oneDNN's float32
-            kernels instead of MKL's (:mod:`rbsl_lab.algos.onednn`). On CPUs where MKL takes a
+        onednn: Run the networks' linear layers (forward and backward; GoFAR's small
+            discriminator excepted) on oneDNN's float32 kernels instead of MKL's
+            (:mod:`rbsl_lab.algos.onednn`). On CPUs where MKL takes a
             slower path (AMD: AVX2 where oneDNN runs AVX-512) this is faster at 3 x 256 and
             slower at 3 x 128 (``benchmarks/update_speed.py``); the same float32 math summed in
             another order changes the last bits, so it is off by default (README "Faster

@@ -1,10 +1,10 @@
 """Linear layers on oneDNN's float32 matrix products (``TrainConfig.onednn``, off by default).
 
 torch's float32 ``nn.Linear`` on a CPU calls MKL's sgemm, and MKL picks its code path by CPU
-vendor: on this project's AMD EPYC (Zen 5, AVX-512) it runs an AVX2 path at 60-70 GFLOP/s per
+vendor: on this project's AMD EPYC (Zen 5, AVX-512) it runs an AVX2 path, about 100 GFLOP/s per
 core. oneDNN, which torch also ships (as MKL-DNN, for its bfloat16 and convolution kernels),
-dispatches on the instruction set alone and runs AVX-512 there, about twice as fast on the
-layer shapes of a 3 x 256 network (``benchmarks/gemm_kernels.py``).
+dispatches on the instruction set alone and runs AVX-512 there: 170-226 GFLOP/s on the layer
+shapes of the tiny and paper networks (``benchmarks/gemm_kernels.py``, CPU time).
 
 :func:`linear` is ``x @ w.T + b`` with the three products of a layer's forward and backward
 (``y = x w^T + b``, ``dx = dy w``, ``dw = dy^T x``, ``db = sum dy``) on oneDNN, through
