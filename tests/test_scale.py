@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import torch
 
-from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.algos import onednn
+from rbsl_lab.algos.config import resolve_config
 from rbsl_lab.algos.nets import Critic, Normalizer, mlp, set_bf16, set_onednn
 from rbsl_lab.algos.recovery import sample_negative_actions
 from rbsl_lab.data import save
