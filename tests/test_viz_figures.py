@@ -94,6 +94,15 @@ def test_tradeoff_plot_and_plot_command(runs: Path, tmp_path: Path, capsys: pyte
     assert err.count("\n") == 1 and "no such directory" in err
 
 
+def test_html_is_the_same_bytes_each_time(tmp_path: Path) -> None:
+    stats = figures.curve_stats([make_run(tmp_path, "gcsl", 0, [(0.1, 1.0, 2.0), (0.2, 2.0, 1.0)])])
+    fig = figures.learning_curves(stats)
+    first = figures.write_figure(fig, tmp_path / "a" / "c.html", plotlyjs="directory", png=False)
+    second = figures.write_figure(fig, tmp_path / "b" / "c.html", plotlyjs="directory", png=False)
+    html = first[0].read_text()
+    assert 'id="rbsl-c"' in html and html == second[0].read_text()
+
+
 @pytest.mark.skipif(not figures.png_available(), reason="PNG export needs kaleido and a Chromium")
 def test_png_export(tmp_path: Path) -> None:
     from PIL import Image

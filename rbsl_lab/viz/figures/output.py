@@ -14,6 +14,8 @@ if TYPE_CHECKING:
 def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bool = True) -> list[Path]:
     """Write ``out`` (``.html``) and, where kaleido finds a Chromium, ``out`` with ``.png``.
 
+    The HTML is the same bytes each time for the same figure (its div id comes from the name).
+
     Args:
         fig: The figure.
         out: The HTML path.
@@ -26,7 +28,9 @@ def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bo
     """
     from rbsl_lab.paths import atomic_write_bytes
 
-    atomic_write_bytes(out, fig.to_html(include_plotlyjs=plotlyjs, full_html=True).encode("utf-8"))
+    # a div id of the file's own name, not plotly's random one: the same figure, the same bytes
+    html = fig.to_html(include_plotlyjs=plotlyjs, full_html=True, div_id=f"rbsl-{out.stem}")
+    atomic_write_bytes(out, html.encode("utf-8"))
     if plotlyjs == "directory" and not (out.parent / "plotly.min.js").exists():
         from plotly.offline import get_plotlyjs
 
