@@ -21,8 +21,8 @@
 #           RbSL's pi_g collapsed at the small preset (seeds $SEEDS).
 # bf16_push: RbSL on the PushObstacle 0.5-0.5 cell at the small preset with --set bf16=true,
 #           seeds 0-2: the same-seed comparison at a size where bf16 is faster (bf16.md: beside
-#           float32 runs of the same seeds, figure3's seeds 1-2 with ablation_push's seed 0, which
-#           came from bf16's machine, and beside figure3's alone).
+#           float32 runs of the same seeds from bf16's machine, the Push ablation's default, and
+#           beside figure3's, whose seed 0 came from another machine).
 # onednn_push: the same with --set onednn=true (linear layers on oneDNN's float32 kernels), seeds
 #           0-2, beside float32 on MKL of the same machine: the Push ablation's default runs.
 # publish:  every run's small files (config, summary, metrics, status, re-evaluations) and each
@@ -122,9 +122,9 @@ if want publish; then
     done > results/ablation_push/machines.md
   fi
   if [ -d results/bf16_push ] && [ -d results/figure3 ] && [ -d results/ablation_push ]; then
-    {  # float32 from bf16's machine first: figure3's seeds 1-2 and the Push ablation's default seed 0
-      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: figure3 s1-2, ablation_push s0" \
-        results/figure3,results/ablation_push/default "bf16=true" results/bf16_push
+    {  # float32 from bf16's machine first: the Push ablation's default (its seeds 1-2 are figure3's, bit for bit)
+      $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: ablation_push default" \
+        results/ablation_push/default "bf16=true" results/bf16_push
       echo
       $py scripts/study_tables.py pair rbsl push 0.5-0.5 "float32: figure3" \
         results/figure3 "bf16=true" results/bf16_push

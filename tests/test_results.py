@@ -152,8 +152,8 @@ def test_pair_table_sets_two_ways_seed_by_seed_with_the_spread_verdict(tmp_path:
     assert one.splitlines()[-1] == "- one seed: b again minus b is +0.000 in success, +0.00 in cost"
 
 
-def test_machines_and_bf16_tables_rebuild() -> None:
-    """results/ablation_push/machines.md and results/bf16_push/bf16.md from the committed run files."""
+def test_machines_bf16_and_onednn_tables_rebuild() -> None:
+    """machines.md, bf16.md and onednn.md (results/) from the committed run files."""
     mod = _study_tables()
     machines = "".join(
         mod.pair(algo, "push", "0.5-0.5", ("figure3's run", [RESULTS / "figure3"]),
@@ -161,12 +161,15 @@ def test_machines_and_bf16_tables_rebuild() -> None:
         for algo, sub in (("rbsl", "default"), ("wgcsl", "wgcsl_reference"))
     )  # fmt: skip
     assert machines == (RESULTS / "ablation_push" / "machines.md").read_text()
-    one_machine = [RESULTS / "figure3", RESULTS / "ablation_push" / "default"]
+    one_machine = [RESULTS / "ablation_push" / "default"]
     bf16 = (
-        mod.pair("rbsl", "push", "0.5-0.5", ("float32: figure3 s1-2, ablation_push s0", one_machine),
+        mod.pair("rbsl", "push", "0.5-0.5", ("float32: ablation_push default", one_machine),
                  ("bf16=true", [RESULTS / "bf16_push"]))
         + "\n"
         + mod.pair("rbsl", "push", "0.5-0.5", ("float32: figure3", [RESULTS / "figure3"]),
                    ("bf16=true", [RESULTS / "bf16_push"]))
     )  # fmt: skip
     assert bf16 == (RESULTS / "bf16_push" / "bf16.md").read_text()
+    onednn = mod.pair("rbsl", "push", "0.5-0.5", ("float32 on MKL: ablation_push default", one_machine),
+                      ("onednn=true", [RESULTS / "onednn_push"]))  # fmt: skip
+    assert onednn == (RESULTS / "onednn_push" / "onednn.md").read_text()
