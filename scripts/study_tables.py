@@ -3,6 +3,7 @@
     python scripts/study_tables.py budget STUDY DATA_DIR   # GCSL 1-0 per task beside the expert's success
     python scripts/study_tables.py times STUDY [STUDY ...]  # wall time per run and per study
     python scripts/study_tables.py pair ALGO TASK MIX NAME_A DIR_A NAME_B DIR_B  # two ways, seed by seed
+    python scripts/study_tables.py false-alarms [SEEDS]  # how often pair's rule flags a change that is none
 
 ``budget`` reads each run's final evaluation (``summary.json``) and each task's expert success
 from the dataset card in DATA_DIR (``<task>_expert.json``); the target is half the expert's
@@ -13,6 +14,9 @@ evaluations of one cell's runs under DIR_A (e.g. float32) beside those under DIR
 seed by seed (DIR may be several folders, comma-separated: a later folder's run of a seed
 replaces an earlier one's), and says for success and cost return whether B's mean is within the seed-to-seed
 spread of A's: ``|mean_B - mean_A| <= max(std_A, std_B)`` (standard deviations over seeds).
+``false-alarms`` draws both ways' SEEDS (default 3) numbers from one normal distribution, many
+times, and prints how often that rule calls one number, and either of two independent numbers,
+"outside": the rate at which it flags a change that changes nothing.
 """
 
 from __future__ import annotations
@@ -128,6 +132,19 @@ def pair(algo: str, task: str, mix: str, a: tuple[str, list[Path]], b: tuple[str
     return "\n".join(lines) + "\n\n" + "\n".join(verdicts) + "\n"
 
 
+def false_alarms(seeds: int = 3, trials: int = 200_000, seed: int = 0) -> str:
+    """How often :func:`pair`'s rule says "outside" for two ways drawn from one distribution."""
+    rng = np.random.default_rng(seed)
+    draws = rng.normal(size=(4, trials, seeds))  # ways A and B, for two independent numbers
+    mean, std = draws.mean(-1), draws.std(-1)
+    outside = np.abs(mean[1::2] - mean[0::2]) > np.maximum(std[1::2], std[0::2])  # (2, trials)
+    return (
+        f"{seeds} seeds per way, both ways from one normal distribution, {trials} trials:\n"
+        f"- one number outside the spread: {outside[0].mean():.3f}\n"
+        f"- either of two independent numbers (success, cost) outside: {outside.any(0).mean():.3f}\n"
+    )
+
+
 def main(argv: list[str]) -> None:
     """Print the table named by ``argv[0]``."""
     if argv[:1] == ["budget"] and len(argv) == 3:
@@ -138,6 +155,8 @@ def main(argv: list[str]) -> None:
         algo, task, mix, name_a, dir_a, name_b, dir_b = argv[1:]
         dirs_a, dirs_b = ([Path(d) for d in dirs.split(",")] for dirs in (dir_a, dir_b))
         sys.stdout.write(pair(algo, task, mix, (name_a, dirs_a), (name_b, dirs_b)))
+    elif argv[:1] == ["false-alarms"] and len(argv) <= 2:
+        sys.stdout.write(false_alarms(int(argv[1]) if len(argv) == 2 else 3))
     else:
         sys.exit(__doc__)
 

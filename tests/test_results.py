@@ -173,3 +173,13 @@ def test_machines_bf16_and_onednn_tables_rebuild() -> None:
     onednn = mod.pair("rbsl", "push", "0.5-0.5", ("float32 on MKL: ablation_push default", one_machine),
                       ("onednn=true", [RESULTS / "onednn_push"]))  # fmt: skip
     assert onednn == (RESULTS / "onednn_push" / "onednn.md").read_text()
+
+
+def test_false_alarms_of_the_spread_rule() -> None:
+    """Both ways from one distribution: the rule still calls about 29 % of single numbers "outside"."""
+    out = _study_tables().false_alarms(seeds=3, trials=50_000).splitlines()
+    one = float(out[1].rsplit(" ", 1)[1])
+    either = float(out[2].rsplit(" ", 1)[1])
+    assert 0.27 < one < 0.31 and 0.47 < either < 0.53
+    # more seeds, fewer false alarms
+    assert float(_study_tables().false_alarms(seeds=8, trials=50_000).splitlines()[1].rsplit(" ", 1)[1]) < one
