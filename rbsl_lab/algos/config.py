@@ -161,14 +161,15 @@ class TrainConfig:
             Allowed: a whole number from 1 to 256.
         bf16: Run the networks' hidden layers under bfloat16 autocast (weights, output layers,
             losses and optimiser state stay float32). Faster at 3 x 256 on a CPU with bf16
-            instructions, slower at 3 x 128 (``benchmarks/update_speed.py``); it changes the
+            instructions; at 3 x 128 between 0.84x and 1.37x the default in the measured runs
+            (``benchmarks/update_speed.py``); it changes the
             floats, so it is off by default (the README reports a 3-seed same-seed comparison).
             Allowed: true or false.
         onednn: Run the networks' linear layers (forward and backward; GoFAR's small
             discriminator excepted) on oneDNN's float32 kernels instead of MKL's
             (:mod:`rbsl_lab.algos.onednn`). On CPUs where MKL takes a
             slower path (AMD: AVX2 where oneDNN runs AVX-512) this is faster at 3 x 256 and
-            slower at 3 x 128 (``benchmarks/update_speed.py``); the same float32 math summed in
+            about even at 3 x 128 (``benchmarks/update_speed.py``); the same float32 math summed in
             another order changes the last bits, so it is off by default (README "Faster
             updates").
             Allowed: true or false.

@@ -52,7 +52,6 @@ class _Linear(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, x: Tensor, w: Tensor, b: Tensor | None) -> Tensor:
         ctx.save_for_backward(x, w)
-        ctx.has_bias = b is not None
         return _product(x, w, b)
 
     @staticmethod
@@ -61,7 +60,7 @@ class _Linear(torch.autograd.Function):
         need_x, need_w, need_b = ctx.needs_input_grad
         gx = _product(gy, w.t(), None) if need_x else None  # dy w: (M, N) @ (N, K)
         gw = _product(gy.t(), x.t(), None) if need_w else None  # dy^T x: (N, M) @ (M, K)
-        gb = gy.sum(0) if need_b and ctx.has_bias else None
+        gb = gy.sum(0) if need_b else None  # False for a bias of None
         return gx, gw, gb
 
 
