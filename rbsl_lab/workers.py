@@ -8,7 +8,12 @@ Sweeps and parallel collections run their work on :func:`tied_pool`, a ``spawn``
   same wherever that is missing (it sees the worker re-parented). A run a worker was training
   then reads ``interrupted`` (its owner is gone) and resumes exactly;
 * **ignore SIGINT**: Ctrl-C in a terminal reaches the whole process group, but only the parent
-  acts on it, through :func:`stop_pool`;
+  acts on it, through :func:`stop_pool`. A worker is born with SIGINT and SIGTERM blocked (it
+  inherits the signal mask of the thread that spawns it, :func:`signals_held`) and unblocks them
+  only in :func:`init_worker`, once SIGINT is ignored and its SIGTERM handler is in place: a
+  Ctrl-C or a stop that reaches a worker still starting up neither prints a traceback from its
+  bootstrap nor kills it (which would break the pool, and Python 3.11's executor then raises
+  ``InvalidStateError`` in its manager thread for the futures already cancelled);
 * **stop on SIGTERM** while they work on a task (:class:`~rbsl_lab.run_state.RunCancelled` is
   raised in it: a training run ends ``cancelled``, resumable) and ignore it between tasks;
 * **start no new task** once the pool's stop event is set (:class:`NotStarted`).
@@ -19,6 +24,7 @@ queued futures, send SIGTERM to the workers, wait for the running tasks to end.
 
 from __future__ import annotations
 
+import concurrent.futures.process as cf_process
 import contextlib
 import multiprocessing as mp
 import os
@@ -35,6 +41,8 @@ from rbsl_lab.run_state import RunCancelled
 T = TypeVar("T")
 
 _PR_SET_PDEATHSIG = 1
+#: The signals held back while workers are born and the pool's bookkeeping changes.
+HELD_SIGNALS: frozenset[int] = frozenset({signal.SIGINT, signal.SIGTERM})
 #: Seconds between the watchdog's looks at the worker's parent.
 WATCH_SECONDS = 0.5
 
@@ -81,8 +89,9 @@ def init_worker(ppid: int, stop: Any) -> None:
     if os.getppid() != ppid:
         os._exit(1)
     _stop = stop
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C held since birth is discarded here
+    signal.signal(signal.SIGTERM, _on_sigterm)  # a stop held since birth finds no task: ignored
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
     threading.Thread(target=_watch_parent, args=(ppid,), name="rbsl-parent-watch", daemon=True).start()
 
 
@@ -102,6 +111,22 @@ def call(fn: Callable[..., T], *args: Any) -> T:
         _busy = False
 
 
+class _ManagerThread(cf_process._ExecutorManagerThread):
+    """The executor's manager thread, minus Python 3.11's error on a broken pool's cancelled futures.
+
+    When a worker dies abruptly (here: killed after :func:`stop_pool`'s grace period), the
+    thread marks every pending future failed; a future already cancelled refuses that with
+    ``InvalidStateError``, which 3.11 lets escape the thread as a traceback (3.12 ignores it).
+    Cancelled futures are dropped first; :func:`stop_pool` cancels nothing while this runs.
+    """
+
+    def terminate_broken(self, cause: Any) -> None:
+        for work_id, item in list(self.pending_work_items.items()):
+            if item.future.cancelled():
+                del self.pending_work_items[work_id]
+        super().terminate_broken(cause)
+
+
 class TiedPool(ProcessPoolExecutor):
     """A ``spawn`` process pool whose workers are tied to this process (module docstring).
 
@@ -117,8 +142,21 @@ class TiedPool(ProcessPoolExecutor):
         )
 
     def submit_task(self, fn: Callable[..., T], *args: Any) -> Future[T]:
-        """Submit ``fn(*args)`` through :func:`call` (cancelled by SIGTERM, refused once stopping)."""
-        return self.submit(call, fn, *args)
+        """Submit ``fn(*args)`` through :func:`call` (cancelled by SIGTERM, refused once stopping).
+
+        The submission runs under :func:`signals_held`: the worker it may spawn starts with
+        SIGINT and SIGTERM blocked, and a Ctrl-C cannot cut the executor's bookkeeping in half
+        (a work item registered but never queued would hang its shutdown).
+        """
+        with signals_held():
+            return self.submit(call, fn, *args)
+
+    def _start_executor_manager_thread(self) -> None:
+        # The base class's, with the manager thread above (spawn context: no processes to fork first).
+        if self._executor_manager_thread is None:
+            self._executor_manager_thread = _ManagerThread(self)
+            self._executor_manager_thread.start()
+            cf_process._threads_wakeups[self._executor_manager_thread] = self._executor_manager_thread_wakeup
 
     def worker_pids(self) -> list[int]:
         """The pids of the live worker processes."""
@@ -156,7 +194,34 @@ def stop_pool(pool: TiedPool, futures: Iterable[Future[Any]], grace: float = 120
             for pid in pool.worker_pids():
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.shutdown(wait=True)  # everything cancellable is cancelled: none races the manager thread
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for the block, then deliver any that came meanwhile.
+
+    Two layers, because either alone leaves a gap: the signals are blocked in this thread (a
+    process spawned here inherits the blocked mask), and in the main thread their Python
+    handlers are replaced by a recorder for the block (a signal the kernel hands to another
+    thread still runs its handler in the main thread). On the way out the handlers come back,
+    the mask is restored, and each recorded signal is raised again, so a Ctrl-C that arrived
+    meanwhile raises ``KeyboardInterrupt`` just after the block, not inside it.
+    """
+    caught: list[int] = []
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in HELD_SIGNALS:
+            previous[signum] = signal.signal(signum, lambda s, f: caught.append(s))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for signum in dict.fromkeys(caught):
+            signal.raise_signal(signum)
 
 
 @contextlib.contextmanager

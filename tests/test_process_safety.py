@@ -13,6 +13,7 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import pytest
@@ -25,6 +26,7 @@ from rbsl_lab.data.dataset import card_path
 from rbsl_lab.run_state import RunLockedError, own_run, read_state
 from rbsl_lab.runs import RunDirError, read_metrics
 from rbsl_lab.sweep import plan, run_sweep
+from rbsl_lab.workers import signals_held, tied_pool
 
 SMOKE = ["--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--preset", "smoke"]
 
@@ -37,6 +39,12 @@ def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return d
 
 
+def _terminal_signals() -> None:
+    # A command typed in a terminal has SIGINT at its default; one started by a background job
+    # of a script (`cmd &`, nohup) inherits SIG_IGN, and Ctrl-C could not reach it at all.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(*args: str, cwd: Path | None = None) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "rbsl_lab.cli", *args],
@@ -45,6 +53,7 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.Popen[str]:
         text=True,
         start_new_session=True,
         cwd=cwd,
+        preexec_fn=_terminal_signals,
     )
 
 
@@ -62,13 +71,15 @@ def session_processes(sid: int) -> list[int]:
     return found
 
 
-def wait_until(check: object, timeout: float = 120.0, proc: subprocess.Popen[str] | None = None) -> None:
+def wait_until(
+    check: object, timeout: float = 120.0, proc: subprocess.Popen[str] | None = None, poll: float = 0.1
+) -> None:
     deadline = time.monotonic() + timeout
     while not check():  # type: ignore[operator]
         assert time.monotonic() < deadline, "timed out"
         if proc is not None:
             assert proc.poll() is None, proc.communicate()
-        time.sleep(0.1)
+        time.sleep(poll)
 
 
 def running(run_dir: Path, cycle: int = 1) -> bool:
@@ -306,7 +317,13 @@ def test_ctrl_c_stops_a_sweep_and_its_queued_runs(data_dir: Path, tmp_path: Path
     wait_until(lambda: not session_processes(proc.pid), timeout=20)
 
 
-def test_ctrl_c_stops_a_parallel_collection(tmp_path: Path) -> None:
+@pytest.mark.parametrize("after", [0.0, 0.15, 1.0])
+def test_ctrl_c_stops_a_parallel_collection(tmp_path: Path, after: float) -> None:
+    """Ctrl-C while the workers are still starting (0 and 0.15 s) or collecting (1 s): one line.
+
+    A worker hit while importing used to print a traceback from its bootstrap and die, which
+    broke the pool; Python 3.11's executor then raised InvalidStateError in its manager thread.
+    """
     out = tmp_path / "push.npz"
     proc = cli(
         "datasets",
@@ -322,14 +339,49 @@ def test_ctrl_c_stops_a_parallel_collection(tmp_path: Path) -> None:
         "--out",
         str(out),
     )
-    wait_until(lambda: len(session_processes(proc.pid)) >= 3, proc=proc)  # the workers are up
-    time.sleep(1.0)  # and collecting
+    wait_until(lambda: len(session_processes(proc.pid)) >= 3, proc=proc, poll=0.005)  # the workers are born
+    time.sleep(after)
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)  # 2000 episodes would take minutes
-    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "rbsl-lab: interrupted", err
-    assert "Traceback" not in err
+    _, err = proc.communicate(timeout=90)  # 2000 episodes would take minutes
+    assert proc.returncode == 130 and err.strip().splitlines() == ["rbsl-lab: interrupted"], err
     assert list(tmp_path.iterdir()) == []
     wait_until(lambda: not session_processes(proc.pid), timeout=20)
+
+
+def test_held_signals_are_delivered_after_the_block() -> None:
+    with pytest.raises(KeyboardInterrupt):
+        with signals_held():
+            signal.raise_signal(signal.SIGINT)
+            reached_the_end_of_the_block = True
+    assert reached_the_end_of_the_block
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def _die_soon() -> None:
+    time.sleep(0.5)
+    os._exit(1)
+
+
+def test_a_pool_that_breaks_after_a_cancel_raises_nothing_in_its_threads() -> None:
+    """A worker dies abruptly (as after stop_pool's grace) while cancelled futures are pending.
+
+    Python 3.11's manager thread then tried to fail the cancelled futures too and printed an
+    InvalidStateError traceback from its thread.
+    """
+    errors: list[BaseException | None] = []
+    previous = threading.excepthook
+    threading.excepthook = lambda args: errors.append(args.exc_value)
+    try:
+        pool = tied_pool(1)
+        futures = [pool.submit_task(_die_soon)] + [pool.submit_task(time.sleep, 0.01) for _ in range(8)]
+        wait_until(lambda: futures[1].running(), timeout=60, poll=0.01)  # the first two are queued to the worker
+        assert sum(f.cancel() for f in futures) == 7
+        pool.shutdown(wait=True)
+    finally:
+        threading.excepthook = previous
+    assert errors == []
+    assert all(f.done() for f in futures)
+    assert isinstance(futures[0].exception(), BrokenProcessPool)
 
 
 def test_list_names_bad_cards_and_broken_links(
