@@ -349,12 +349,17 @@ def test_ctrl_c_stops_a_parallel_collection(tmp_path: Path, after: float) -> Non
 
 
 def test_held_signals_are_delivered_after_the_block() -> None:
-    with pytest.raises(KeyboardInterrupt):
-        with signals_held():
-            signal.raise_signal(signal.SIGINT)
-            reached_the_end_of_the_block = True
-    assert reached_the_end_of_the_block
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # pytest started by a background job inherits SIGINT ignored: give it a terminal's handler
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with signals_held():
+                signal.raise_signal(signal.SIGINT)
+                reached_the_end_of_the_block = True
+        assert reached_the_end_of_the_block
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _die_soon() -> None:
