@@ -14,8 +14,11 @@ if TYPE_CHECKING:
 def _cmd_list(args: argparse.Namespace) -> int:
     from rbsl_lab.exercises import EXERCISES
 
+    nb_width = max(len("notebook"), *(len(ex.notebook) for ex in EXERCISES.values()))
+    name_width = max(len("exercise"), *(len(ex.name) for ex in EXERCISES.values()))
+    print(f"{'notebook':{nb_width}s}  {'exercise':{name_width}s}  what it computes")
     for ex in EXERCISES.values():
-        print(f"{ex.notebook:16s} {ex.name:22s} {ex.summary}")
+        print(f"{ex.notebook:{nb_width}s}  {ex.name:{name_width}s}  {ex.summary}")
     return 0
 
 
@@ -29,26 +32,43 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_grade(args: argparse.Namespace) -> int:
-    from rbsl_lab.errors import InvalidOptionError
-    from rbsl_lab.exercises.grading import format_csv, format_json, format_table, grade
+    import math
 
-    if args.timeout <= 0:
-        raise InvalidOptionError(f"--timeout must be positive, got {args.timeout:g}")
+    from rbsl_lab.errors import InvalidOptionError
+    from rbsl_lab.exercises.grading import grade
+    from rbsl_lab.exercises.reports import format_gradebook, format_json, format_table, write_feedback
+    from rbsl_lab.paths import check_folder_target
+
+    if not math.isfinite(args.timeout) or args.timeout <= 0:
+        raise InvalidOptionError(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
+    if args.workers < 1:
+        raise InvalidOptionError(f"--workers must be at least 1, got {args.workers}")
     missing = [p for p in args.paths if not Path(p).exists()]
     if missing:
         raise InvalidOptionError(f"no such notebook or folder: {missing[0]}")
-    grades = grade(
+    if args.feedback:
+        check_folder_target(Path(args.feedback), "--feedback")
+    report = grade(
         [Path(p) for p in args.paths],
         cell_timeout=args.timeout,
         fast=not args.full,
+        run_all=args.run_all,
+        workers=args.workers,
+        sandbox=not args.no_sandbox,
+        seed=args.seed,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     if args.json:
-        print(format_json(grades))
+        print(format_json(report))
     elif args.csv:
-        print(format_csv(grades), end="")
+        print(format_gradebook(report), end="")
     else:
-        print(format_table(grades))
+        print(format_table(report))
+    if args.feedback:
+        written = write_feedback(report, Path(args.feedback))
+        print(f"wrote {len(written)} feedback files to {args.feedback}", file=sys.stderr)
+    if not report.sandboxed:
+        print("rbsl-lab: warning: graded WITHOUT a sandbox (--no-sandbox)", file=sys.stderr)
     return 0
 
 
@@ -67,13 +87,30 @@ def register(sub: Subparsers) -> None:
 
     gr = exsub.add_parser(
         "grade",
-        help="execute filled-in notebooks and print a student x exercise pass/fail table",
-        description="Each folder is one student (its *.ipynb are graded); a file's student is its folder.",
+        help="grade filled-in notebooks, each student contained in a sandbox; a student x exercise table",
+        description=(
+            "Each folder is one student (its *.ipynb are graded); a file's student is its folder. Each student's "
+            "notebooks run in a throwaway copy inside a bubblewrap sandbox (no network, no writes outside the copy, "
+            "resource limits); their functions' outputs come back as data and are compared here, with random cases "
+            "from a seed drawn fresh for each run. By default only the exercise cells and the cells tagged 'imports' "
+            "run (plus every cell's imports and definitions); --run-all runs whole notebooks."
+        ),
     )
     gr.add_argument("paths", nargs="+", metavar="NOTEBOOK_OR_DIR")
-    gr.add_argument("--timeout", type=float, default=120.0, metavar="S", help="seconds per cell (default 120)")
+    gr.add_argument(
+        "--timeout", type=float, default=120.0, metavar="S", help="seconds per cell and per exercise's calls (default 120)"
+    )
     gr.add_argument("--full", action="store_true", help="run without RBSL_LAB_FAST=1")
+    gr.add_argument("--run-all", action="store_true", help="run every cell (catches notebooks that break)")
+    gr.add_argument("--workers", type=int, default=2, metavar="N", help="students graded at once (default 2)")
+    gr.add_argument(
+        "--no-sandbox", action="store_true", help="run student code WITHOUT containment (stated in every output)"
+    )
+    gr.add_argument("--seed", type=int, metavar="N", help="seed of the random cases (default: a fresh one, reported)")
+    gr.add_argument("--feedback", metavar="DIR", help="write one Markdown feedback file per student into DIR")
     fmt = gr.add_mutually_exclusive_group()
-    fmt.add_argument("--json", action="store_true", help="one JSON object per grade")
-    fmt.add_argument("--csv", action="store_true", help="CSV: student, notebook, exercise, status, reason")
+    fmt.add_argument("--json", action="store_true", help="the run and one JSON object per grade")
+    fmt.add_argument(
+        "--csv", action="store_true", help="a gradebook: one row per student, a column of points per exercise, total"
+    )
     gr.set_defaults(func=_cmd_grade)

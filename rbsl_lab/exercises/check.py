@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from rbsl_lab.exercises.compare import compare
 from rbsl_lab.exercises.registry import Case, Exercise, get_exercise
 
 Status = Literal["pass", "fail", "not done"]
@@ -44,7 +45,8 @@ class CheckResult:
         return self.status == "pass"
 
 
-def _show(x: Any) -> str:
+def show_value(x: Any) -> str:
+    """A value as the messages show it (small arrays in full, large ones by shape and dtype)."""
     if isinstance(x, np.ndarray):
         if x.size > 24:
             return f"array of shape {x.shape}, dtype {x.dtype}"
@@ -54,43 +56,20 @@ def _show(x: Any) -> str:
     return repr(x)
 
 
-def _compare(expected: Any, got: Any, atol: float) -> str:
-    """Why ``got`` differs from ``expected`` (``""`` if it does not)."""
-    exp = np.asarray(expected)
-    try:
-        arr = np.asarray(got)
-    except Exception as exc:
-        return f"the result could not be read as an array ({type(exc).__name__})"
-    if arr.shape != exp.shape:
-        return f"shape {arr.shape}, expected {exp.shape}"
-    if exp.dtype == bool:
-        if arr.dtype != bool:
-            return f"dtype {arr.dtype}, expected booleans"
-        bad = arr != exp
-    else:
-        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-            return f"dtype {arr.dtype}, expected numbers"
-        a = arr.astype(np.float64)
-        e = exp.astype(np.float64)
-        bad = ~np.isclose(a, e, rtol=1e-5, atol=atol) | (np.isnan(a) != np.isnan(e))
-    if np.any(bad):
-        if exp.ndim == 0:
-            return "wrong value"
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
-        return f"{int(np.sum(bad))} of {exp.size} entries differ; first at index {first}"
-    return ""
-
-
-def _failure(ex: Exercise, case: Case, why: str, expected: Any, got: Any) -> CheckResult:
-    inputs = "\n".join(f"    {k} = {_show(v)}" for k, v in case.inputs.items())
+def failure_message(ex: Exercise, case: Case, why: str, expected: Any, got: Any) -> str:
+    """What a failed case shows: the case, why, its inputs, expected and received values, the hint."""
+    inputs = "\n".join(f"    {k} = {show_value(v)}" for k, v in case.inputs.items())
     message = (
         f"✗ {ex.name}: case '{case.name}' failed: {why}\n"
         f"  inputs:\n{inputs}\n"
-        f"  expected: {_show(expected)}\n"
-        f"  got:      {_show(got)}\n"
+        f"  expected: {show_value(expected)}\n"
+        f"  got:      {show_value(got)}\n"
         f"  hint: {ex.hint}"
     )
-    return CheckResult(ex.name, "fail", case.name, message)
+
+
+def _failure(ex: Exercise, case: Case, why: str, expected: Any, got: Any) -> CheckResult:
+    return CheckResult(ex.name, "fail", case.name, failure_message(ex, case, why, expected, got))
 
 
 def run_check(function: Callable[..., Any], exercise: str | None = None, seed: int = 0) -> CheckResult:
@@ -116,7 +95,7 @@ def run_check(function: Callable[..., Any], exercise: str | None = None, seed: i
             )
         except Exception as exc:
             return _failure(ex, case, f"your function raised {type(exc).__name__}: {exc}", expected, "(an exception)")
-        why = _compare(expected, got, ex.atol)
+        why = compare(expected, got, ex.atol)
         if why:
             return _failure(ex, case, why, expected, got)
     return CheckResult(
