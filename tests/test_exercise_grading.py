@@ -10,8 +10,10 @@ import nbformat
 import pytest
 
 from rbsl_lab.cli import main
-from rbsl_lab.exercises.grading import format_csv, format_table, grade
+from rbsl_lab.exercises import sandbox
+from rbsl_lab.exercises.grading import grade
 from rbsl_lab.exercises.notebooks import STUB, NotebookError, cut_solutions, export_student, notebooks_dir
+from rbsl_lab.exercises.reports import format_gradebook, format_table
 
 # The quickest course notebook, used where a real one must run.
 QUICK = "02_relabeling"
@@ -54,7 +56,8 @@ def _corrupt_and_loop(root: Path) -> None:
     loop = root / "lou"
     loop.mkdir()
     nb = nbformat.read(str(notebooks_dir() / f"{QUICK}.ipynb"), as_version=4)
-    nb.cells.insert(2, nbformat.v4.new_code_cell("while True:\n    pass"))
+    cell = next(c for c in nb.cells if c.source.startswith("def future_index"))
+    cell.source = "while True:\n    pass\n" + cell.source  # an exercise cell: it runs in the default mode
     nbformat.write(nb, str(loop / f"{QUICK}.ipynb"))
 
 
@@ -69,7 +72,8 @@ def test_grade_reference_student_corrupt_and_endless(tmp_path: Path) -> None:
         if p.stem != QUICK:
             p.unlink()
     _corrupt_and_loop(tmp_path)
-    grades = grade([ref, student, tmp_path / "mallory", tmp_path / "lou"], cell_timeout=8)
+    report = grade([ref, student, tmp_path / "mallory", tmp_path / "lou"], cell_timeout=8, workers=2)
+    grades = report.grades
     by = {(g.student, g.exercise): g for g in grades}
     names = ["future_index", "relabel_goals"]
     assert {g.student for g in grades} == {"reference", "student", "mallory", "lou"}
@@ -77,27 +81,53 @@ def test_grade_reference_student_corrupt_and_endless(tmp_path: Path) -> None:
         assert by["reference", n].status == "pass"
         assert by["student", n].status == "fail" and by["student", n].reason == "not done"
         assert by["mallory", n].status == "fail" and "not a notebook" in by["mallory", n].reason
-        assert by["lou", n].status == "fail" and "8 s timeout" in by["lou", n].reason
-    table = format_table(grades)
-    assert "reference" in table.splitlines()[1] and "2/2" in table.splitlines()[1]
-    assert format_csv(grades).splitlines()[0] == "student,notebook,exercise,status,reason"
+        assert by["lou", n].status == "fail" and "ran past the 8 s timeout" in by["lou", n].reason
+    table = format_table(report).splitlines()
+    row = next(ln for ln in table if ln.startswith("reference "))
+    assert row.split()[1:] == ["pass", "pass", "2/2"]
+    book = format_gradebook(report).splitlines()
+    assert book[0] == "student,future_index,relabel_goals,total,max,missing,flagged,seed,sandbox"
+    assert f"reference,1,1,2,2,,,{report.seed},bubblewrap" in book
 
 
 def test_grade_cli_json_on_a_non_course_file_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     other = tmp_path / "bob"
     other.mkdir()
     (other / "notes.ipynb").write_text("{}")
-    assert main(["exercises", "grade", str(other / "notes.ipynb"), "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
-    assert rows == [
-        {
-            "student": "bob",
-            "notebook": "notes.ipynb",
-            "exercise": "?",
-            "status": "fail",
-            "reason": "not one of the course notebooks",
-        }
-    ]
+    assert main(["exercises", "grade", str(other / "notes.ipynb"), "--json", "--seed", "7"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["seed"], out["sandboxed"], out["run_all"]) == (7, True, False)
+    [row] = out["grades"]
+    assert (row["student"], row["notebook"], row["exercise"], row["status"]) == ("bob", "notes.ipynb", "?", "fail")
+    assert row["reason"].startswith("not one of the course notebooks")
     assert main(["exercises", "grade", str(tmp_path / "missing.ipynb")]) == 2
     assert "no such notebook or folder" in capsys.readouterr().err
-    assert main(["exercises", "grade", str(other), "--timeout", "0"]) == 2
+    for bad in ("0", "nan", "inf", "-3"):
+        assert main(["exercises", "grade", str(other), "--timeout", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("rbsl-lab: error: --timeout must be a positive number") and err.count("\n") == 1
+    assert main(["exercises", "grade", str(other), "--workers", "0"]) == 2
+    assert "--workers must be at least 1" in capsys.readouterr().err
+
+
+def test_grade_refuses_without_a_sandbox_unless_told(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    other = tmp_path / "bob"
+    other.mkdir()
+    (other / "notes.ipynb").write_text("{}")
+    monkeypatch.setattr(sandbox, "bwrap_path", lambda: None)
+    assert main(["exercises", "grade", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "apt-get install bubblewrap" in err and "--no-sandbox" in err
+    assert main(["exercises", "grade", str(other), "--no-sandbox", "--csv"]) == 0
+    captured = capsys.readouterr()
+    assert "NONE (--no-sandbox)" in captured.out and "WITHOUT a sandbox" in captured.err
+
+
+def test_list_fits_every_name(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["exercises", "list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    col = lines[0].index("exercise")
+    assert any(ln.startswith("09_paper_vs_release ") for ln in lines)
+    assert all(ln[col - 2 : col] == "  " and ln[col] != " " for ln in lines)

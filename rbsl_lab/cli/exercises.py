@@ -98,7 +98,11 @@ def register(sub: Subparsers) -> None:
     )
     gr.add_argument("paths", nargs="+", metavar="NOTEBOOK_OR_DIR")
     gr.add_argument(
-        "--timeout", type=float, default=120.0, metavar="S", help="seconds per cell and per exercise's calls (default 120)"
+        "--timeout",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="seconds per cell and per exercise's calls (default 120)",
     )
     gr.add_argument("--full", action="store_true", help="run without RBSL_LAB_FAST=1")
     gr.add_argument("--run-all", action="store_true", help="run every cell (catches notebooks that break)")

@@ -59,7 +59,7 @@ def show_value(x: Any) -> str:
 def failure_message(ex: Exercise, case: Case, why: str, expected: Any, got: Any) -> str:
     """What a failed case shows: the case, why, its inputs, expected and received values, the hint."""
     inputs = "\n".join(f"    {k} = {show_value(v)}" for k, v in case.inputs.items())
-    message = (
+    return (
         f"✗ {ex.name}: case '{case.name}' failed: {why}\n"
         f"  inputs:\n{inputs}\n"
         f"  expected: {show_value(expected)}\n"

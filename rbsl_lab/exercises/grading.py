@@ -29,8 +29,8 @@ import secrets
 import select
 import shutil
 import stat
-import tempfile
 import sys
+import tempfile
 import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
@@ -115,7 +115,7 @@ def _python_of(source: str) -> str:
     from IPython.core.inputtransformer2 import TransformerManager
 
     try:
-        return str(TransformerManager().transform_cell(source))
+        return str(TransformerManager().transform_cell(source))  # type: ignore[no-untyped-call]
     except Exception:
         return source
 
@@ -134,7 +134,7 @@ def _defined_names(tree: ast.AST) -> set[str]:
 
 def _is_literal(node: ast.AST) -> bool:
     try:
-        ast.literal_eval(node)  # type: ignore[arg-type]
+        ast.literal_eval(node)
     except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
         return False
     return True
@@ -347,9 +347,7 @@ def _flag(calls: set[str], tracing_off: bool) -> str:
     return "; ".join(parts)
 
 
-def _judge(
-    student: str, notebook: str, ex: Exercise, exp: _Expected, metas: Any, folder: Path
-) -> Grade:
+def _judge(student: str, notebook: str, ex: Exercise, exp: _Expected, metas: Any, folder: Path) -> Grade:
     """The grade of one exercise from the metadata and arrays the kernel wrote."""
     from rbsl_lab.exercises.check import failure_message
 
@@ -385,7 +383,13 @@ def _judge(
         if why:
             detail = failure_message(ex, case, why, expected, got)
             failure = Grade(
-                student, notebook, ex.name, "fail", f"case '{case.name}': {why}", case=case.name, hint=ex.hint,
+                student,
+                notebook,
+                ex.name,
+                "fail",
+                f"case '{case.name}': {why}",
+                case=case.name,
+                hint=ex.hint,
                 detail=detail,
             )
     flag = _flag(calls, tracing_off)
@@ -462,7 +466,13 @@ def _plan(targets: Iterable[Path]) -> list[_Work]:
                 work.rows.append(Grade(work.student, path.name, "?", "fail", NOT_COURSE))
             elif nb_id in seen:
                 work.rows.append(
-                    Grade(work.student, path.name, "?", "fail", f"a second {nb_id} notebook ({seen[nb_id].name} was graded)")
+                    Grade(
+                        work.student,
+                        path.name,
+                        "?",
+                        "fail",
+                        f"a second {nb_id} notebook ({seen[nb_id].name} was graded)",
+                    )
                 )
             else:
                 seen[nb_id] = path
@@ -513,9 +523,7 @@ def _grade_student(
                 progress(f"grading {work.student}/{path.name} ({len(names)} exercises)")
 
             def fail_all(reason: str, names: list[str] = names, path: Path = path) -> None:
-                rows.extend(
-                    Grade(work.student, path.name, n, "fail", reason, hint=EXERCISES[n].hint) for n in names
-                )
+                rows.extend(Grade(work.student, path.name, n, "fail", reason, hint=EXERCISES[n].hint) for n in names)
 
             try:
                 if session is None:
@@ -619,9 +627,7 @@ def grade(
                 progress(line)
 
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = [
-            pool.submit(_grade_student, w, expected, cell_timeout, fast, run_all, sandbox, say) for w in works
-        ]
+        futures = [pool.submit(_grade_student, w, expected, cell_timeout, fast, run_all, sandbox, say) for w in works]
         per_student = [f.result() for f in futures]
     grades: list[Grade] = []
     for work, rows in zip(works, per_student, strict=True):

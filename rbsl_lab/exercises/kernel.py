@@ -73,7 +73,7 @@ def _shell() -> Any:
 
     cfg = Config()
     cfg.HistoryManager.enabled = False
-    return InteractiveShell(config=cfg)
+    return InteractiveShell(config=cfg)  # type: ignore[no-untyped-call]
 
 
 def _error_of(result: Any) -> tuple[str, str] | None:
@@ -91,11 +91,14 @@ def _call_case(fn: Any, kwargs: dict[str, Any], out_path: str) -> dict[str, Any]
 
     calls: set[str] = set()
 
+    def ours(frame: Any) -> bool:
+        mod = frame.f_globals.get("__name__", "") if frame is not None else ""
+        return isinstance(mod, str) and (mod == "rbsl_lab" or mod.startswith("rbsl_lab."))
+
     def hook(frame: Any, event: str, arg: Any) -> None:
-        if event == "call":
-            mod = frame.f_globals.get("__name__", "")
-            if isinstance(mod, str) and (mod == "rbsl_lab" or mod.startswith("rbsl_lab.")):
-                calls.add(f"{mod}.{frame.f_code.co_qualname}")
+        # the outermost rbsl_lab function reached: one called from outside the package
+        if event == "call" and ours(frame) and not ours(frame.f_back):
+            calls.add(f"{frame.f_globals['__name__']}.{frame.f_code.co_qualname}")
 
     meta: dict[str, Any] = {}
     threading.setprofile(hook)
@@ -104,19 +107,19 @@ def _call_case(fn: Any, kwargs: dict[str, Any], out_path: str) -> dict[str, Any]
         out = fn(**kwargs)
     except NotImplementedError:
         out, meta["not_done"] = None, True
-    except BaseException as exc:  # noqa: BLE001 - the student's exception is data here
+    except BaseException as exc:  # the student's exception is data here
         out, meta["error"] = None, f"{type(exc).__name__}: {str(exc)[:200]}"
     finally:
         meta["tracing_off"] = sys.getprofile() is not hook
         sys.setprofile(None)
-        threading.setprofile(None)  # type: ignore[arg-type]
+        threading.setprofile(None)
     meta["calls"] = sorted(calls)
     if "not_done" in meta or "error" in meta:
         return meta
     meta["type"] = type(out).__name__
     try:
         arr = np.asarray(out)
-    except BaseException as exc:  # noqa: BLE001
+    except BaseException as exc:
         meta["bad"] = f"returned a {type(out).__name__} that is not an array ({type(exc).__name__})"
         return meta
     if arr.dtype.kind not in "biuf":
@@ -132,7 +135,9 @@ def _call_case(fn: Any, kwargs: dict[str, Any], out_path: str) -> dict[str, Any]
     return meta
 
 
-def _child(cells: list[dict[str, Any]], names: list[str], stop_on_error: bool, to_parent: int, from_parent: int) -> None:
+def _child(
+    cells: list[dict[str, Any]], names: list[str], stop_on_error: bool, to_parent: int, from_parent: int
+) -> None:
     devnull = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):
         os.dup2(devnull, fd)
@@ -243,7 +248,7 @@ def main() -> None:
     for name in json.loads(sys.argv[1]) if len(sys.argv) > 1 else []:
         try:
             importlib.import_module(name)
-        except Exception:  # noqa: BLE001, S112 - a module that fails here fails in the cell, where it is reported
+        except Exception:  # a module that fails here fails in its cell, where it is reported
             continue
     _send(grader_out, {"op": "hello"})
     while True:

@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import re
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -62,7 +63,7 @@ def format_table(report: Report) -> str:
         points = sum(g.points for g in report.grades if g.student == s)
         total = sum(1 for c in cols if (s, c) in cell)
         lines.append(s.ljust(width) + "  " + "  ".join(marks) + f"  {points}/{total}")
-    sections = (
+    sections: tuple[tuple[str, list[Grade], Callable[[Grade], str]], ...] = (
         ("failures", [g for g in report.grades if g.status == "fail"], lambda g: g.reason),
         ("flagged (may still pass; you decide)", [g for g in report.grades if g.flag], lambda g: "flagged: " + g.flag),
         ("missing", [g for g in report.grades if g.status == "missing"], lambda g: g.reason),

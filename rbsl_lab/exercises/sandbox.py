@@ -192,7 +192,7 @@ class Sandbox:
             for p in _system_binds() + _package_binds():
                 argv += ["--ro-bind", str(p), str(p)]
             argv += ["--proc", "/proc", "--dev", "/dev", "--tmpfs", "/tmp", "--bind", str(self.copy), INSIDE]
-            argv += ["--chdir", INSIDE]
+            argv += ["--remount-ro", "/", "--chdir", INSIDE]
             for key, value in env.items():
                 argv += ["--setenv", key, value]
             argv += ["--", *command]
