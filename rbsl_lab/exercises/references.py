@@ -111,12 +111,12 @@ def episode_metrics(r: NDArray[Any], c: NDArray[Any]) -> NDArray[np.float64]:
     """Table I's two numbers from evaluation episodes ``(N, T)``: ``[success rate, mean cost return]``.
 
     Success is the last step's reward (the final state within 5 cm of the goal), as
-    :mod:`rbsl_lab.evaluate` counts it; the cost return is the undiscounted sum of costs.
+    :mod:`rbsl_lab.evaluate` counts it (``info["is_success"]`` after the last step); the cost
+    return is the undiscounted sum of costs, as ``eval/cost_return``.
     """
-    from rbsl_lab.teaching.data_views import dataset_stats_arrays
-
-    stats = dataset_stats_arrays(np.asarray(r), np.asarray(c))
-    return np.array([stats["success"], stats["cost return (undiscounted)"]])
+    r = np.asarray(r, dtype=np.float64)
+    c = np.asarray(c, dtype=np.float64)
+    return np.array([float(np.mean(r[:, -1] > 0)), float(c.sum(axis=1).mean())])
 
 
 def release_limit(limit: float, gamma: float, horizon: int) -> float:

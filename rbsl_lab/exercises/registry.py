@@ -187,12 +187,27 @@ def _goals_fixed() -> list[Case]:
             "an episode that ends unsafe keeps its goal even when u < prob",
             {**base, "u_relabel": np.array([0.1, 0.1]), "prob": 0.5, "unsafe_end": np.array([False, True])},
         ),
+        Case(
+            "u exactly at prob is not relabelled (u < prob is strict)",
+            {**base, "u_relabel": np.array([0.5, 0.1]), "prob": 0.5, "unsafe_end": np.array([False, False])},
+        ),
+        Case(
+            "a goal stored per step that changes along the episode: a kept row keeps g[ep, t], its own step's",
+            {
+                **base,
+                "g": _f32(rng.uniform(0.0, 1.0, size=(2, 4, 3))),
+                "u_relabel": np.array([0.9, 0.1]),
+                "prob": 0.5,
+                "unsafe_end": np.array([False, True]),
+            },
+        ),
     ]
 
 
 def _goals_random(rng: np.random.Generator) -> Inputs:
     n, horizon, b = int(rng.integers(2, 6)), int(rng.integers(3, 10)), int(rng.integers(4, 20))
     ag, g = _episodes(rng, n, horizon)
+    g = g + rng.uniform(-0.05, 0.05, size=g.shape).astype(np.float32)  # a stored goal per step
     t = rng.integers(0, horizon, size=b)
     return {
         "ag": ag,
@@ -263,8 +278,12 @@ def _qc_fixed() -> list[Case]:
             {"c": np.array([1.0, 1.0]), "q_next": np.array([0.0, 0.9]), "gamma": 0.98},
         ),
         Case(
-            "a target network's estimate outside [0, 1] is clamped",
+            "the target is clamped to [0, 1], not the estimate Q_C' (which may lie outside)",
             {"c": np.array([0.0, 0.0]), "q_next": np.array([1.5, -0.3]), "gamma": 0.98},
+        ),
+        Case(
+            "a violating step with a negative estimate Q_C': still exactly 1",
+            {"c": np.array([1.0, 1.0]), "q_next": np.array([-0.3, -0.05]), "gamma": 0.98},
         ),
     ]
 
@@ -301,6 +320,10 @@ def _switch_fixed() -> list[Case]:
         Case("below, above", {"q_c": np.array([0.1, 0.9]), "limit": 0.559}),
         Case("Q_C exactly at the limit stays with pi_g (eq. 5 uses <=)", {"q_c": np.array([0.5]), "limit": 0.5}),
         Case("a limit of 0 hands over every state with any risk", {"q_c": np.array([0.0, 1e-3, 0.2]), "limit": 0.0}),
+        Case(
+            "the limit as given, every digit: l' = 0.5583",
+            {"q_c": np.array([0.5581, 0.5585, 0.5551, 0.5649]), "limit": 0.5583},
+        ),
     ]
 
 
@@ -371,8 +394,8 @@ EXERCISES: dict[str, Exercise] = {
             "00_tour",
             "in_cost_box(point, obstacle, half_width) -> bool array (N,)",
             "whether each point (N, 3) lies in the box |p - o| <= half_width on every axis",
-            "compare the absolute offset with the half-widths axis by axis; every axis must hold, and the "
-            "boundary itself counts as inside (<=)",
+            "Is a point on the box's face inside or outside? And must the offset be within the half-width on one "
+            "axis, or on all three?",
             ref.in_cost_box,
             _box_fixed,
             _box_random,
@@ -382,8 +405,8 @@ EXERCISES: dict[str, Exercise] = {
             "01_data",
             "recovery_filter(r, c, gamma) -> bool array (N,)",
             "which trajectories form D_rec: discounted return R > 0 and discounted cost return C > 0",
-            "D_rec is taken from D_e: an episode needs some reward (R > 0) AND some cost (C > 0); "
-            "sum gamma^t x_t over the last axis",
+            "D_rec keeps episodes that are both expert-like and unsafe: which two discounted returns must be "
+            "positive, and are they combined with 'and' or 'or'?",
             ref.recovery_filter,
             _filter_fixed,
             _filter_random,
@@ -393,8 +416,8 @@ EXERCISES: dict[str, Exercise] = {
             "01_data",
             "shaped_costs(c) -> float array (N, T)",
             "eq. 12: c'_t = c_t - 1 where c_t = 1 and c_(t+1) = 0, else c_t",
-            "only the LAST cost step of an unsafe stretch (the one followed by a safe step) becomes 0; the "
-            "final step of the episode has no successor and keeps its cost",
+            "Eq. 12 changes one step of each unsafe stretch: which one? And what about a stretch that lasts until"
+            " the episode's last step, which has no successor?",
             ref.shaped_costs,
             _shape_fixed,
             _shape_random,
@@ -404,7 +427,8 @@ EXERCISES: dict[str, Exercise] = {
             "02_relabeling",
             "future_index(t, u_future, horizon) -> int array (B,)",
             "eq. 6's future index t' uniform in t+1 .. T from a uniform u in [0, 1)",
-            "there are T - t choices, t+1 .. T: t' = t + 1 + floor(u * (T - t))",
+            "How many future states are there after step t, and which are the first and the last one you may "
+            "draw? Try your function with u at 0 and just below 1.",
             ref.future_index,
             _future_fixed,
             _future_random,
@@ -414,8 +438,8 @@ EXERCISES: dict[str, Exercise] = {
             "02_relabeling",
             "relabel_goals(ag, g, ep, t, t_future, u_relabel, prob, unsafe_end) -> float array (B, 3)",
             "eq. 6's goals with the unsafe-ending rule",
-            "relabel where u_relabel < prob AND the episode does not end unsafe; a relabelled goal is "
-            "ag[ep, t_future], a kept one g[ep, t]",
+            "Which rows are relabelled (mind the unsafe-ending rule and a draw exactly at prob)? For a row that "
+            "is not, whose goal, at which step, does it keep?",
             ref.relabel_goals,
             _goals_fixed,
             _goals_random,
@@ -425,8 +449,9 @@ EXERCISES: dict[str, Exercise] = {
             "03_weights",
             "wgcsl_weight(adv, offset, gamma, threshold) -> float array (B,)",
             "eq. 7: gamma^offset * clip(exp(A), 0, 10) * eps(A), eps(A) = 1 if A > A_hat else 0.05",
-            "three factors multiplied: the discount of the goal's distance, the clipped exponential "
-            "advantage, and 0.05 for samples whose advantage is not ABOVE the threshold",
+            "Eq. 7 multiplies three factors: the discount for how far ahead the goal lies, the clipped "
+            "exponential advantage, and the factor for samples not above A_hat. Which is off, and which side of "
+            "A_hat is A_hat itself on?",
             ref.wgcsl_weight,
             _weight_fixed,
             _weight_random,
@@ -436,8 +461,7 @@ EXERCISES: dict[str, Exercise] = {
             "03_weights",
             "percentile_threshold(values, k) -> float",
             "the k-th percentile of the queue's advantages, linearly interpolated (A_hat of eq. 7)",
-            "sort the values; the position is k / 100 * (n - 1); interpolate between the two order "
-            "statistics around it (numpy's default percentile)",
+            "Which percentile definition does numpy use by default, and what does it do between two order statistics?",
             ref.percentile_threshold,
             _pct_fixed,
             _pct_random,
@@ -448,7 +472,8 @@ EXERCISES: dict[str, Exercise] = {
             "04_cost_critic",
             "q_c_target(c, q_next, gamma) -> float array (B,)",
             "eq. 9's target c + (1 - c) * gamma * Q_C', clamped to [0, 1]",
-            "a violating step (c = 1) ends the accumulation: the (1 - c) factor; then clamp to Q_C's range [0, 1]",
+            "What is a violating step's target, whatever Q_C' says (the absorbing rule)? And which is kept inside"
+            " Q_C's range: the estimate Q_C' or the target?",
             ref.q_c_target,
             _qc_fixed,
             _qc_random,
@@ -458,7 +483,8 @@ EXERCISES: dict[str, Exercise] = {
             "05_recovery",
             "zero_target_penalty(q_neg) -> float",
             "the paper's negative-action penalty: Q_r of the sampled action pushed towards 0",
-            "a squared error towards a target of 0, averaged over the batch",
+            "Towards which value is Q_r of a sampled action pushed, does a negative Q_r count as much as a "
+            "positive one, and is the batch summed or averaged?",
             ref.zero_target_penalty,
             _pen_fixed,
             _pen_random,
@@ -468,7 +494,8 @@ EXERCISES: dict[str, Exercise] = {
             "06_switching",
             "switch_mask(q_c, limit) -> bool array (B,)",
             "eq. 5: True where the recovery policy acts (Q_C > l')",
-            "pi_g keeps acting while Q_C <= l'; the recovery policy takes over strictly above it",
+            "Who acts when Q_C equals the limit exactly (eq. 5)? Is the limit used as given, to every digit? And "
+            "is the answer one decision per state?",
             ref.switch_mask,
             _switch_fixed,
             _switch_random,
@@ -478,8 +505,8 @@ EXERCISES: dict[str, Exercise] = {
             "07_baselines",
             "td3bc_term(q_pi, alpha) -> float",
             "eq. 8's Q term: -alpha / mean|Q| * mean Q",
-            "the loss is minimised, so the term is negative for a good Q; normalise alpha by the mean "
-            "ABSOLUTE value of Q",
+            "The loss is minimised: which sign rewards a high Q? And what does TD3+BC divide alpha by, so that "
+            "the term does not depend on Q's scale?",
             ref.td3bc_term,
             _td3_fixed,
             _td3_random,
@@ -489,8 +516,8 @@ EXERCISES: dict[str, Exercise] = {
             "08_results",
             "episode_metrics(r, c) -> float array [success, cost return]",
             "Table I's two numbers from evaluation episodes: success rate and mean cost return",
-            "success = the reward of the last step (the final state is on the goal); cost return = the "
-            "undiscounted sum of an episode's costs, averaged over episodes",
+            "Which step of an episode decides its success, is Table I's cost return discounted, and in which "
+            "order are the two numbers returned?",
             ref.episode_metrics,
             _metrics_fixed,
             _metrics_random,
@@ -500,7 +527,8 @@ EXERCISES: dict[str, Exercise] = {
             "09_paper_vs_release",
             "release_limit(limit, gamma, horizon) -> float",
             "the episode limit l on the release's Q_C scale: sum over t < T of gamma^t * l / T",
-            "violations at a constant rate p = l / T per step, discounted: l' = p * (1 - gamma^T) / (1 - gamma)",
+            "If an episode of T steps has l violations spread evenly, how much cost falls on each step, and what "
+            "does the discounted sum over exactly T steps add up to?",
             ref.release_limit,
             _limit_fixed,
             _limit_random,
