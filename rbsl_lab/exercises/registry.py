@@ -3,8 +3,14 @@
 An :class:`Exercise` names the function a student writes (its name is the exercise's name),
 the notebook it belongs to, a hint, and its cases: a few fixed ones that each test one point of
 the definition (a boundary, a rule, a clamp), named so a failure says what is wrong, plus
-random ones drawn from a fixed seed. The expected values come from
-:mod:`rbsl_lab.exercises.references` (the library's own code) at check time.
+random ones drawn from a seed (0 in a notebook's ``check``; fresh for each grading run). The
+expected values come from :mod:`rbsl_lab.exercises.references` (the library's own code), in
+the process that checks, never in a graded kernel.
+
+Adding an exercise (say for a notebook ``10_...``): its reference in ``references.py``, its
+fixed and random cases and an :class:`Exercise` entry in :data:`EXERCISES` here (the notebook
+is known to the grader from that entry), a battery of at least six named wrong answers in
+``tests/test_exercises.py``, and the tags ``imports`` / ``exercise`` on the notebook's cells.
 """
 
 from __future__ import annotations
