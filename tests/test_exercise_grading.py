@@ -131,3 +131,66 @@ def test_list_fits_every_name(capsys: pytest.CaptureFixture[str]) -> None:
     col = lines[0].index("exercise")
     assert any(ln.startswith("09_paper_vs_release ") for ln in lines)
     assert all(ln[col - 2 : col] == "  " and ln[col] != " " for ln in lines)
+
+
+def test_default_grades_exercise_cells_and_definitions_run_all_runs_everything(tmp_path: Path) -> None:
+    student = tmp_path / "sam"
+    student.mkdir()
+    nb = nbformat.read(str(notebooks_dir() / f"{QUICK}.ipynb"), as_version=4)
+    # an untagged cell that breaks (as a figure might) and defines a helper the answer needs
+    nb.cells.insert(
+        5, nbformat.v4.new_code_cell("def plus_one(x):\n    return x + 1\n\nraise RuntimeError('the figure broke')")
+    )
+    cell = next(c for c in nb.cells if c.source.startswith("def future_index"))
+    cell.source = (
+        "def future_index(t, u_future, horizon):\n"
+        "    return plus_one(t + np.floor(u_future * (horizon - t)).astype(np.int64))\n"
+    )
+    nbformat.write(nb, str(student / f"{QUICK}.ipynb"))
+    fast = {g.exercise: g for g in grade([student], cell_timeout=60).grades}
+    assert fast["future_index"].status == "pass" and fast["relabel_goals"].status == "pass"
+    full = {g.exercise: g for g in grade([student], cell_timeout=60, run_all=True).grades}
+    assert full["future_index"].status == "fail"
+    assert full["future_index"].reason == "cell 6 raised RuntimeError: the figure broke"
+
+
+def test_sandbox_limits_environment_and_file_system(monkeypatch: pytest.MonkeyPatch) -> None:
+    if sandbox.bwrap_path() is None:
+        pytest.skip("needs bubblewrap")
+    import sys
+
+    monkeypatch.setenv("RBSL_GRADING_TEST_SECRET", "hunter2")
+    solutions = notebooks_dir() / f"{QUICK}.ipynb"  # the reference notebooks: outside the sandbox
+    assert solutions.exists()
+    probe = (
+        "import json, os, resource, socket\n"
+        "def can_write(p):\n"
+        "    try:\n        open(p, 'w').close(); return True\n    except OSError:\n        return False\n"
+        "out = {'uid': os.getuid(), 'cwd': os.getcwd(), 'secret': 'RBSL_GRADING_TEST_SECRET' in os.environ,\n"
+        "       'env': sorted(os.environ), 'cpu': resource.getrlimit(resource.RLIMIT_CPU)[0],\n"
+        "       'fsize': resource.getrlimit(resource.RLIMIT_FSIZE)[0],\n"
+        "       'as': resource.getrlimit(resource.RLIMIT_AS)[0],\n"
+        "       'copy': can_write('/student/x'), 'tmp': can_write('/tmp/x'), 'usr': can_write(os.__file__ + '.x'),\n"
+        f"       'root': can_write('/x'), 'solutions': os.path.exists({str(solutions)!r}),\n"
+        "       'home': os.path.exists('/home'),\n"
+        "       'pids': sorted(int(p) for p in os.listdir('/proc') if p.isdigit())}\n"
+        "try:\n    socket.create_connection(('127.0.0.1', 22), timeout=1); out['net'] = True\n"
+        "except OSError:\n    out['net'] = False\n"
+        "print(json.dumps(out))\n"
+    )
+    limits = sandbox.Limits(cpu_s=77, file_bytes=1 << 20)
+    box = sandbox.Sandbox(None, [sys.executable, "-I", "-c", probe], limits=limits)
+    try:
+        assert box.proc.stdout is not None
+        out = json.loads(box.proc.stdout.read())
+        copy_written = (box.copy / "x").exists()
+    finally:
+        box.close()
+    assert out["uid"] == sandbox.NOBODY and out["cwd"] == sandbox.INSIDE
+    assert not out["secret"] and "HOME" in out["env"] and len(out["env"]) < 16
+    assert (out["cpu"], out["fsize"], out["as"]) == (77, 1 << 20, limits.memory_bytes)
+    assert out["copy"] and copy_written and out["tmp"]
+    assert not out["usr"] and not out["root"] and not out["home"] and not out["net"]
+    assert not out["solutions"]
+    assert max(out["pids"]) < 10  # its own pid namespace
+    assert not box.copy.exists()  # the copy is gone with the sandbox
