@@ -108,6 +108,11 @@ def test_grade_cli_json_on_a_non_course_file_and_bad_input(tmp_path: Path, capsy
         assert err.startswith("rbsl-lab: error: --timeout must be a positive number") and err.count("\n") == 1
     assert main(["exercises", "grade", str(other), "--workers", "0"]) == 2
     assert "--workers must be at least 1" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    for bad in ("/proc/x", str(tmp_path / "file")):
+        assert main(["exercises", "grade", str(other), "--feedback", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "grading" not in err  # refused before any work
 
 
 def test_grade_refuses_without_a_sandbox_unless_told(

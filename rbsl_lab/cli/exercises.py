@@ -48,6 +48,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         raise InvalidOptionError(f"no such notebook or folder: {missing[0]}")
     if args.feedback:
         check_folder_target(Path(args.feedback), "--feedback")
+        Path(args.feedback).mkdir(parents=True, exist_ok=True)  # refused now, before any grading
     report = grade(
         [Path(p) for p in args.paths],
         cell_timeout=args.timeout,
