@@ -199,3 +199,27 @@ def test_sandbox_limits_environment_and_file_system(monkeypatch: pytest.MonkeyPa
     assert not out["solutions"]
     assert max(out["pids"]) < 10  # its own pid namespace
     assert not box.copy.exists()  # the copy is gone with the sandbox
+
+
+def test_which_notebook_and_which_cells() -> None:
+    from rbsl_lab.exercises.grading import notebook_id, select_cells
+
+    nb = nbformat.read(str(notebooks_dir() / f"{QUICK}.ipynb"), as_version=4)
+    assert notebook_id(nb, Path(f"{QUICK} (1).ipynb")) == QUICK  # a renamed copy: by its metadata
+    nb.metadata["rbsl_lab"] = {"notebook": "06_switching"}
+    assert notebook_id(nb, Path(f"{QUICK}.ipynb")) == QUICK  # the file name wins
+    assert notebook_id(nb, Path("notes.ipynb")) == "06_switching"
+    nb.metadata["rbsl_lab"] = {"notebook": "nonsense"}
+    assert notebook_id(nb, Path("notes.ipynb")) is None
+    nb.cells.append(nbformat.v4.new_code_cell("%time x = 1\nK = 3\nfig = make_figure()\ndef helper():\n    return K"))
+    program = select_cells(nb, ["future_index", "relabel_goals"], run_all=False)
+    full = [c["index"] for c in program.cells if c["full"]]
+    code = [i + 1 for i, c in enumerate(nb.cells) if c.cell_type == "code"]
+    tagged = [i + 1 for i, c in enumerate(nb.cells) if set(c.metadata.get("tags", [])) & {"imports", "exercise"}]
+    assert full == tagged  # the import cell and the two exercise cells
+    last = program.cells[-1]
+    assert not last["full"] and last["source"] == "K = 3\n\ndef helper():\n    return K"  # no figure, no magic
+    assert {"future_index", "relabel_goals", "helper", "K"} <= program.defines
+    assert "rbsl_lab.teaching.relabel_views" in program.imports
+    every = select_cells(nb, ["future_index"], run_all=True)
+    assert [c["index"] for c in every.cells] == code and all(c["full"] for c in every.cells)

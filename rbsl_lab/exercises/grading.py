@@ -193,7 +193,7 @@ def select_cells(nb: Any, names: list[str], run_all: bool) -> Program:
             part = _definitions_only(tree)
             if part:
                 cells.append({"index": i + 1, "source": part, "full": False})
-        if tree is not None and (full or tree is not None):
+        if tree is not None:
             for node in tree.body:
                 if isinstance(node, ast.Import):
                     imports.update(a.name for a in node.names)
@@ -413,13 +413,17 @@ def notebook_paths(targets: Iterable[Path]) -> list[tuple[str, Path]]:
 
 
 def notebook_id(nb: Any, path: Path) -> str | None:
-    """Which course notebook a file is: its ``metadata.rbsl_lab.notebook``, else its file stem."""
+    """Which course notebook a file is: its file stem if that names one, else its ``metadata.rbsl_lab.notebook``.
+
+    The file name wins, so a metadata edit cannot move a notebook's exercises elsewhere; the
+    metadata still recognises a renamed copy (``02_relabeling (1).ipynb``).
+    """
+    if path.stem in KNOWN_NOTEBOOKS:
+        return path.stem
     meta = nb.metadata.get("rbsl_lab", {}) if nb is not None else {}
     name = meta.get("notebook") if isinstance(meta, dict) else None
     if isinstance(name, str) and name in KNOWN_NOTEBOOKS:
         return name
-    if path.stem in KNOWN_NOTEBOOKS:
-        return path.stem
     return None
 
 
