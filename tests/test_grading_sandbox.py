@@ -250,3 +250,17 @@ def test_feedback_files_name_the_failing_case_and_hint(klass: tuple[Path, Report
     assert "0 of 1 exercises pass" in text
     assert "**flagged**: calls rbsl_lab.algos.switching.switch" in (tmp_path / "fb" / "library.md").read_text()
     assert ": missing" in (tmp_path / "fb" / "renamed.md").read_text()
+
+
+def test_a_call_that_never_returns_or_exits_fails_alone(tmp_path: Path) -> None:
+    _student(tmp_path, "looper", "def switch_mask(q_c, limit):\n    while True:\n        pass\n")
+    _student(tmp_path, "quitter", "import os\ndef switch_mask(q_c, limit):\n    os._exit(0)\n")
+    _student(tmp_path, "raiser", "def switch_mask(q_c, limit):\n    raise ValueError('no idea')\n")
+    report = grade([tmp_path / s for s in ("looper", "quitter", "raiser")], cell_timeout=10, workers=2)
+    by = _by(report)
+    assert by["looper"].status == "fail"
+    assert by["looper"].reason == "the call of switch_mask() on case 1 ran past the 10 s timeout (an endless loop?)"
+    assert by["quitter"].status == "fail"
+    assert by["quitter"].reason.startswith("the notebook's process ended during the call of switch_mask() on case 1")
+    assert by["raiser"].status == "fail" and "your function raised ValueError: no idea" in by["raiser"].reason
+    assert _sleepers() == []
