@@ -217,9 +217,13 @@ class _Session:
         self.box = Sandbox(folder, command, sandboxed=sandboxed, fast=fast, limits=Limits())
         self.buf = b""
         self.timeout = timeout
-        hello = self._read(max(180.0, timeout))
-        if hello.get("op") != "hello":
-            raise _SandboxGone("the sandbox did not start")
+        try:
+            hello = self._read(max(180.0, timeout))
+            if hello.get("op") != "hello":
+                raise _SandboxGone("the sandbox did not start")
+        except BaseException:
+            self.box.close()
+            raise
 
     def _read(self, timeout: float) -> dict[str, Any]:
         out = self.box.proc.stdout
@@ -253,16 +257,19 @@ class _Session:
         except OSError as exc:
             raise _SandboxGone("the sandbox's process ended") from exc
 
-    def _write_inputs(self, folder: Path, expected: dict[str, _Expected], names: list[str]) -> dict[str, int]:
-        (folder / "out").mkdir(parents=True)
+    def _write_inputs(self, prefix: str, expected: dict[str, _Expected], names: list[str]) -> dict[str, int]:
+        folder = self.box.inputs
+        for old in folder.iterdir():  # the previous notebook's
+            old.unlink()
         counts: dict[str, int] = {}
         for name in names:
             exp = expected[name]
             for k, case in enumerate(exp.cases):
                 arrays = {key: v for key, v in case.inputs.items() if isinstance(v, np.ndarray)}
                 scalars = {key: _plain(v) for key, v in case.inputs.items() if not isinstance(v, np.ndarray)}
-                np.savez(folder / f"{name}_{k}.npz", **arrays)  # type: ignore[arg-type]
-                (folder / f"{name}_{k}.json").write_text(json.dumps({"scalars": scalars, "order": list(case.inputs)}))
+                stem = f"{prefix}_{name}_{k}"
+                np.savez(folder / f"{stem}.npz", **arrays)  # type: ignore[arg-type]
+                (folder / f"{stem}.json").write_text(json.dumps({"scalars": scalars, "order": list(case.inputs)}))
             counts[name] = len(exp.cases)
         return counts
 
@@ -282,7 +289,7 @@ class _Session:
         where = "starting"
         ready: dict[str, Any] | None = None
         defined: list[str] = []
-        folder = self.box.copy
+        prefix = secrets.token_hex(8)
         grace = self.timeout + 60.0
         while True:
             msg = self._read(grace)
@@ -296,11 +303,10 @@ class _Session:
             elif op == "died":
                 return {"outcome": "died", "where": where}
             elif op == "ready":
-                defined = [n for n in msg.get("defined", []) if n in names]
-                token = secrets.token_hex(8)
-                folder = self.box.copy / f".rbsl_grade_{token}"
-                counts = self._write_inputs(folder, expected, defined)
-                self._send({"op": "call", "dir": f"{self.box.inside}/{folder.name}", "cases": counts})
+                defined = [n for n in msg.get("defined", []) if isinstance(n, str) and n in names]
+                counts = self._write_inputs(prefix, expected, defined)
+                call = {"inputs": self.box.inputs_inside, "outputs": self.box.outputs_inside, "prefix": prefix}
+                self._send({"op": "call", **call, "cases": counts})
                 ready = msg
             elif op == "done" and ready is not None:
                 return {
@@ -308,7 +314,7 @@ class _Session:
                     "errors": ready.get("errors", []),
                     "defined": defined,
                     "results": msg.get("results", {}),
-                    "folder": folder,
+                    "prefix": prefix,
                 }
             else:
                 raise _SandboxGone("the sandbox sent something that is not a message")
@@ -327,9 +333,9 @@ def _plain(v: Any) -> Any:
 # ---- the verdict -----------------------------------------------------------------------------
 
 
-def _load_output(path: Path) -> Any:
-    """A returned array from the sandbox: a plain file (no link), small, no pickle."""
-    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+def _load_output(folder: Path, name: str) -> Any:
+    """A returned array from the sandbox's out folder: a plain file (no link), small, no pickle."""
+    fd = os.open(folder / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     with os.fdopen(fd, "rb") as f:
         st = os.fstat(f.fileno())
         if not stat.S_ISREG(st.st_mode) or st.st_size > kernel_module.OUT_LIMIT + 4096:
@@ -347,7 +353,7 @@ def _flag(calls: set[str], tracing_off: bool) -> str:
     return "; ".join(parts)
 
 
-def _judge(student: str, notebook: str, ex: Exercise, exp: _Expected, metas: Any, folder: Path) -> Grade:
+def _judge(student: str, notebook: str, ex: Exercise, exp: _Expected, metas: Any, folder: Path, prefix: str) -> Grade:
     """The grade of one exercise from the metadata and arrays the kernel wrote."""
     from rbsl_lab.exercises.check import failure_message
 
@@ -375,7 +381,7 @@ def _judge(student: str, notebook: str, ex: Exercise, exp: _Expected, metas: Any
             why = str(meta["bad"])[:200]
         else:
             try:
-                got = _load_output(folder / "out" / f"{ex.name}_{k}.npy")
+                got = _load_output(folder, f"{prefix}_{ex.name}_{k}.npy")
             except (OSError, ValueError, EOFError) as exc:
                 why = f"its result could not be read ({type(exc).__name__})"
             else:
@@ -533,8 +539,13 @@ def _grade_student(
                 if session is None:
                     session = _Session(copied, sorted(preload), sandboxed, fast, cell_timeout)
                 res = session.run(program, names, expected, stop_on_error=run_all)
-            except _SandboxGone as exc:
-                fail_all(str(exc))
+            except (_SandboxGone, ValueError, TypeError, KeyError, AttributeError) as exc:
+                # a message the kernel side should not send (a notebook can reach its pipe)
+                fail_all(
+                    str(exc)
+                    if isinstance(exc, _SandboxGone)
+                    else f"the sandbox sent a bad message ({type(exc).__name__})"
+                )
                 if session is not None:
                     session.close()
                 session = None
@@ -564,9 +575,27 @@ def _grade_student(
                         why = f"no cell defines {name}() (deleted or renamed?)"
                         rows.append(Grade(work.student, path.name, name, "missing", why))
                     continue
-                rows.append(
-                    _judge(work.student, path.name, ex, expected[name], res["results"].get(name), res["folder"])
-                )
+                results = res["results"] if isinstance(res["results"], dict) else {}
+                try:
+                    rows.append(
+                        _judge(
+                            work.student,
+                            path.name,
+                            ex,
+                            expected[name],
+                            results.get(name),
+                            session.box.outputs,
+                            res["prefix"],
+                        )
+                    )
+                except Exception as exc:  # what came back is the student's data: never a crash here
+                    why = f"the kernel returned unreadable results ({type(exc).__name__})"
+                    rows.append(Grade(work.student, path.name, name, "fail", why, hint=ex.hint))
+            for old in session.box.outputs.iterdir():
+                try:
+                    old.unlink()
+                except OSError:
+                    pass
     finally:
         if session is not None:
             session.close()

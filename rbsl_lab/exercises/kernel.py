@@ -161,7 +161,7 @@ def _child(
         return
     import numpy as np
 
-    folder = str(msg["dir"])
+    folder, out, prefix = str(msg["inputs"]), str(msg["outputs"]), str(msg["prefix"])
     results: dict[str, list[dict[str, Any]]] = {}
     for name, n_cases in dict(msg["cases"]).items():
         fn = ns.get(name)
@@ -170,14 +170,14 @@ def _child(
             continue
         for k in range(int(n_cases)):
             _send(to_parent, {"op": "case", "exercise": name, "case": k})
-            stem = os.path.join(folder, f"{name}_{k}")
+            stem = os.path.join(folder, f"{prefix}_{name}_{k}")
             with np.load(stem + ".npz", allow_pickle=False) as arrays:
                 kwargs: dict[str, Any] = {key: arrays[key] for key in arrays.files}
             with open(stem + ".json", encoding="utf-8") as f:
                 scalars = json.load(f)
             kwargs.update(scalars["scalars"])
             kwargs = {key: kwargs[key] for key in scalars["order"]}
-            results[name].append(_call_case(fn, kwargs, os.path.join(folder, "out", f"{name}_{k}.npy")))
+            results[name].append(_call_case(fn, kwargs, os.path.join(out, f"{prefix}_{name}_{k}.npy")))
     _send(to_parent, {"op": "done", "results": results})
 
 

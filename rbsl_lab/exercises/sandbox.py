@@ -9,6 +9,8 @@ is closed. On Linux with bubblewrap (``bwrap``) the process runs
 - as user ``nobody`` (uid 65534) inside its user namespace, with every capability dropped (when
   the grader runs as root, that uid maps to root outside: the binds below, all read-only but
   the copy, are what keeps it in; without root it maps to the grader's own user);
+- with two exchange folders outside the copy: ``/grader/in`` (read-only: the cases' inputs) and
+  ``/grader/out`` (what the functions return);
 - on a root made of read-only binds of the system folders (``/usr``, ``/bin``, ``/lib*``; not
   ``/etc``), the Python installation, the venv and
   the package's own data (``rbsl_lab/``, ``datasets/``, ``results/``, ``notebooks/agents``), the
@@ -41,6 +43,8 @@ from rbsl_lab.errors import RbslError
 INSTALL_HINT = "apt-get install bubblewrap"
 NOBODY = 65534
 INSIDE = "/student"  # where the copy is seen in the sandbox
+INPUTS = "/grader/in"  # the cases' inputs, written by the grader (read-only inside)
+OUTPUTS = "/grader/out"  # what the functions return, written inside, read by the grader
 
 
 class SandboxUnavailable(RbslError, RuntimeError):
@@ -62,7 +66,7 @@ class Limits:
     cpu_s: int = 600
     memory_bytes: int = 4 << 30
     file_bytes: int = 64 << 20
-    processes: int = 128
+    processes: int = 512
 
 
 def bwrap_path() -> str | None:
@@ -180,6 +184,14 @@ class Sandbox:
             shutil.copytree(folder, self.copy, symlinks=True)  # links stay links: never followed here
         else:
             self.copy.mkdir()
+        # Exchange folders outside the copy: the notebook cannot swap them for links (their
+        # mount points are fixed), it can only add files to ``outputs``.
+        self.inputs = self._base / "in"
+        self.outputs = self._base / "out"
+        self.inputs.mkdir()
+        self.outputs.mkdir()
+        self.inputs_inside = INPUTS if sandboxed else str(self.inputs)
+        self.outputs_inside = OUTPUTS if sandboxed else str(self.outputs)
         self.inside = INSIDE if sandboxed else str(self.copy)
         env = clean_env(fast)
         if sandboxed:
@@ -192,6 +204,7 @@ class Sandbox:
             for p in _system_binds() + _package_binds():
                 argv += ["--ro-bind", str(p), str(p)]
             argv += ["--proc", "/proc", "--dev", "/dev", "--tmpfs", "/tmp", "--bind", str(self.copy), INSIDE]
+            argv += ["--ro-bind", str(self.inputs), INPUTS, "--bind", str(self.outputs), OUTPUTS]
             argv += ["--remount-ro", "/", "--chdir", INSIDE]
             for key, value in env.items():
                 argv += ["--setenv", key, value]
@@ -223,11 +236,6 @@ class Sandbox:
             start_new_session=True,
             preexec_fn=_limit,
         )
-
-    def host_path(self, inside: str) -> Path:
-        """The grader's path of a path the sandbox sees (under its copy)."""
-        rel = Path(inside).relative_to(self.inside)
-        return self.copy / rel
 
     def close(self) -> None:
         """Kill everything the sandbox started and delete the copy."""
