@@ -9,8 +9,9 @@ For each student (a folder of notebooks, or the folder of a notebook file given)
 2. starts one :class:`~rbsl_lab.exercises.sandbox.Sandbox` for the student, in which
    :mod:`rbsl_lab.exercises.kernel` runs each notebook in a fresh forked child;
 3. after a notebook's cells have run, writes only the inputs of the cases (fixed ones, then
-   random ones from a seed drawn fresh for each grading run) into the student's copy; the child
-   calls the functions and writes what they return as ``.npy`` data;
+   random ones from a seed drawn fresh for each grading run) into an exchange folder outside the
+   copy, read-only in the sandbox; the child calls the functions and writes what they return as
+   ``.npy`` data into a second one;
 4. loads those arrays (``allow_pickle=False``) and compares them with the reference's values in
    this process (:func:`~rbsl_lab.exercises.compare.compare`: shape, dtype kind, value).
 
