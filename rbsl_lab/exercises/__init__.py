@@ -7,9 +7,12 @@ In a notebook::
         ...
     check(shaped_costs)      # ✓ or which case failed, expected vs got, a hint
 
-:mod:`registry` lists the exercises, :mod:`check` runs them, :mod:`notebooks` cuts solutions
-out of notebooks (nbgrader's ``### BEGIN SOLUTION`` / ``### END SOLUTION`` markers) and
-:mod:`grading` executes filled-in notebooks and tabulates pass/fail.
+:mod:`registry` lists the exercises, :mod:`check` runs them (comparing with :mod:`compare`),
+:mod:`notebooks` cuts solutions out of notebooks (nbgrader's ``### BEGIN SOLUTION`` /
+``### END SOLUTION`` markers), :mod:`grading` grades filled-in notebooks, each student contained
+by :mod:`sandbox` with :mod:`kernel` as the only code of ours inside (it returns data; the
+verdict is made by the grader), and :mod:`reports` writes the table, JSON, CSV gradebook and
+feedback files.
 """
 
 from rbsl_lab.exercises.check import CheckResult, check, run_check
