@@ -152,11 +152,27 @@ def test_default_grades_exercise_cells_and_definitions_run_all_runs_everything(t
         "    return plus_one(t + np.floor(u_future * (horizon - t)).astype(np.int64))\n"
     )
     nbformat.write(nb, str(student / f"{QUICK}.ipynb"))
-    fast = {g.exercise: g for g in grade([student], cell_timeout=60).grades}
-    assert fast["future_index"].status == "pass" and fast["relabel_goals"].status == "pass"
-    full = {g.exercise: g for g in grade([student], cell_timeout=60, run_all=True).grades}
-    assert full["future_index"].status == "fail"
-    assert full["future_index"].reason == "cell 6 raised RuntimeError: the figure broke"
+    # a function that needs a value computed by a cell the default mode does not run
+    nora = tmp_path / "nora"
+    nora.mkdir()
+    nb = nbformat.read(str(notebooks_dir() / f"{QUICK}.ipynb"), as_version=4)
+    cell = next(c for c in nb.cells if c.source.startswith("def future_index"))
+    cell.source = (
+        "def future_index(t, u_future, horizon):\n"
+        "    return t + (safe_ep >= 0) + np.floor(u_future * (horizon - t)).astype(np.int64)\n"
+    )
+    nbformat.write(nb, str(nora / f"{QUICK}.ipynb"))
+    fast = {(g.student, g.exercise): g for g in grade([student, nora], cell_timeout=60, workers=2).grades}
+    assert fast["sam", "future_index"].status == "pass" and fast["sam", "relabel_goals"].status == "pass"
+    assert fast["nora", "future_index"].status == "fail"
+    assert "raised NameError" in fast["nora", "future_index"].reason
+    assert fast["nora", "future_index"].reason.endswith(
+        "(by default only the exercise and import cells, and the other cells' definitions, run)"
+    )
+    full = {(g.student, g.exercise): g for g in grade([student, nora], cell_timeout=60, run_all=True, workers=2).grades}
+    assert full["sam", "future_index"].status == "fail"
+    assert full["sam", "future_index"].reason == "cell 6 raised RuntimeError: the figure broke"
+    assert full["nora", "future_index"].status == "pass"
 
 
 def test_sandbox_limits_environment_and_file_system(monkeypatch: pytest.MonkeyPatch) -> None:

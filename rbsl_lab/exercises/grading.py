@@ -578,17 +578,19 @@ def _grade_student(
                     continue
                 results = res["results"] if isinstance(res["results"], dict) else {}
                 try:
-                    rows.append(
-                        _judge(
-                            work.student,
-                            path.name,
-                            ex,
-                            expected[name],
-                            results.get(name),
-                            session.box.outputs,
-                            res["prefix"],
-                        )
+                    g = _judge(
+                        work.student,
+                        path.name,
+                        ex,
+                        expected[name],
+                        results.get(name),
+                        session.box.outputs,
+                        res["prefix"],
                     )
+                    if not run_all and "raised NameError" in g.reason:
+                        note = " (by default only the exercise and import cells, and the other cells' definitions, run)"
+                        g = Grade(**{**g.__dict__, "reason": g.reason + note})
+                    rows.append(g)
                 except Exception as exc:  # what came back is the student's data: never a crash here
                     why = f"the kernel returned unreadable results ({type(exc).__name__})"
                     rows.append(Grade(work.student, path.name, name, "fail", why, hint=ex.hint))

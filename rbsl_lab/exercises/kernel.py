@@ -189,7 +189,7 @@ def _run_one(msg: dict[str, Any], grader_in: _Lines, grader_out: int) -> None:
     pid = os.fork()
     if pid == 0:
         try:
-            os.setpgid(0, 0)
+            os.setsid()  # its own session and process group: killed as one when the notebook ends
             os.close(up_r)
             os.close(down_w)
             os.close(grader_in.fd)
