@@ -227,6 +227,7 @@ def test_reference_passes(name: str) -> None:
     assert res.message.startswith(f"✓ {name}")
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # a wrong answer may divide by zero
 @pytest.mark.parametrize(("name", "mistake"), [(n, m) for n, ws in WRONG.items() for m in ws])
 def test_every_battery_answer_fails_on_seed_0_and_20_others(name: str, mistake: str) -> None:
     passed_on = [seed for seed in SEEDS if run_check(WRONG[name][mistake], name, seed).passed]

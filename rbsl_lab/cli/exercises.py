@@ -103,7 +103,7 @@ def register(sub: Subparsers) -> None:
         type=float,
         default=120.0,
         metavar="S",
-        help="seconds per cell and per exercise's calls (default 120)",
+        help="seconds each cell, and each call of an exercise's function, may run (default 120)",
     )
     gr.add_argument("--full", action="store_true", help="run without RBSL_LAB_FAST=1")
     gr.add_argument("--run-all", action="store_true", help="run every cell (catches notebooks that break)")
