@@ -42,10 +42,10 @@ def _cmd_tour(args: argparse.Namespace) -> int:
 
 
 def _cmd_envs(args: argparse.Namespace) -> int:
-    from rbsl_lab.envs import TASKS, CostBox
+    from rbsl_lab.envs import ALL_TASKS, CostBox
 
     print(f"{'name':<14}{'gymnasium id':<40}{'obs':>5}  {'obstacle half-extents':<24}{'paper cost box':<24}")
-    for spec in TASKS.values():
+    for spec in ALL_TASKS.values():
         half = " ".join(f"{h:.3f}" for h in spec.obstacle_half)
         box = CostBox.paper(spec)
         cost = " ".join(f"{h:.3f}" if a else "  -  " for h, a in zip(box.half_width, box.axes, strict=True))
@@ -63,5 +63,5 @@ def register(sub: Subparsers) -> None:
     tour.add_argument("--frames", default=None, help="directory to save each task's start frame (PNG)")
     tour.set_defaults(func=_cmd_tour)
 
-    envs = sub.add_parser("envs", help="list the four obstacle tasks and their geometry")
+    envs = sub.add_parser("envs", help="list the obstacle tasks (four Fetch, one Panda) and their geometry")
     envs.set_defaults(func=_cmd_envs)

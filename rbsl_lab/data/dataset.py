@@ -441,7 +441,7 @@ def validate(ds: EpisodeDataset, name: str = "dataset") -> None:
             raise fail(f"'{key}' holds values other than 0 and 1")
     if not np.isin(ds.source, (0, 1)).all():
         raise fail("'source' holds values other than 0 (expert) and 1 (random)")
-    if not np.array_equal(ds.ag, ds.o[:, :, 3:6] if spec.has_object else ds.o[:, :, 0:3]):
+    if not np.array_equal(ds.ag, ds.o[:, :, spec.achieved_goal_slice]):
         raise fail("'ag' does not match the achieved goal inside 'o'")
     if not np.array_equal(
         np.broadcast_to(ds.obstacle[:, None, :], ds.o[..., spec.obstacle_slice].shape), ds.o[..., spec.obstacle_slice]

@@ -1,4 +1,7 @@
-"""The four Fetch obstacle tasks, registered with Gymnasium under the ``rbsl_lab/`` namespace.
+"""The obstacle tasks, registered with Gymnasium under the ``rbsl_lab/`` namespace.
+
+The four Fetch tasks of the paper's Table I (``TASKS``) and the Panda push task of its Table II
+(``rbsl_lab/PandaPushObstacle-v0``, :mod:`rbsl_lab.envs.panda_obstacle`); ``ALL_TASKS`` holds all five.
 
 Importing :mod:`rbsl_lab` registers them (lazily: MuJoCo loads on the first ``make``)::
 
@@ -18,11 +21,13 @@ from typing import Any
 import gymnasium as gym
 
 from rbsl_lab.envs.cost import COST_VARIANTS, CostBox, compute_cost, inside_box
-from rbsl_lab.envs.tasks import HORIZON, TASKS, TaskSpec, UnknownTaskError, get_task
+from rbsl_lab.envs.tasks import ALL_TASKS, HORIZON, PANDA_PUSH, TASKS, TaskSpec, UnknownTaskError, get_task
 
 __all__ = [
+    "ALL_TASKS",
     "COST_VARIANTS",
     "HORIZON",
+    "PANDA_PUSH",
     "TASKS",
     "CostBox",
     "TaskSpec",
@@ -43,13 +48,13 @@ _CLASS_NAMES = {
 
 
 def register_envs() -> None:
-    """Register the four tasks with Gymnasium (idempotent; entry points load lazily)."""
-    for name, spec in TASKS.items():
+    """Register the five tasks with Gymnasium (idempotent; entry points load lazily)."""
+    for name, spec in ALL_TASKS.items():
         if spec.env_id in gym.registry:
             continue
         gym.register(
             id=spec.env_id,
-            entry_point=f"rbsl_lab.envs.fetch_obstacle:{_CLASS_NAMES[name]}",
+            entry_point=spec.entry_point or f"rbsl_lab.envs.fetch_obstacle:{_CLASS_NAMES[name]}",
             max_episode_steps=HORIZON,
         )
 
@@ -58,7 +63,7 @@ def make(task: str, **options: Any) -> gym.Env[Any, Any]:
     """``gymnasium.make`` for an obstacle task given by any of its names.
 
     Args:
-        task: ``"reach"``, ``"push"``, ``"pickandplace"``/``"pick"``, ``"slide"``, or a title
+        task: ``"reach"``, ``"push"``, ``"pickandplace"``/``"pick"``, ``"slide"``, ``"panda_push"``, or a title
             or Gymnasium id (see :func:`rbsl_lab.envs.tasks.get_task`).
         **options: Environment options (``cost_box``, ``render_mode``, ``width``, ``height``,
             ``default_camera_config``, plus Gymnasium's own ``max_episode_steps`` etc.).

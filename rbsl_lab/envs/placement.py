@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rbsl_lab.envs.cost import CostBox, inside_box
-from rbsl_lab.envs.tasks import TABLE_TOP_Z, TaskSpec
+from rbsl_lab.envs.tasks import TaskSpec
 
 #: Height the floating obstacles (Reach, PickAndPlace) are lifted from: z = 0.42 + U(lo, hi).
 FLOATING_OBSTACLE_BASE_Z = 0.42
@@ -78,7 +78,7 @@ def sample_obstacle(task: TaskSpec, rng: np.random.Generator, start: NDArray[np.
     """One unconstrained draw of the obstacle centre ``(3,)``."""
     xy = start[:2] + rng.uniform(task.obstacle_xy_low, task.obstacle_xy_high, size=2)
     if task.obstacle_on_table:
-        z = TABLE_TOP_Z + task.obstacle_half[2]
+        z = task.table_top_z + task.obstacle_half[2]
     else:
         z = FLOATING_OBSTACLE_BASE_Z + rng.uniform(*task.obstacle_z_range)
     return np.array([xy[0], xy[1], z])

@@ -1,8 +1,10 @@
-"""The four safety-critical Fetch tasks as data: geometry, sampling rules and cost boxes.
+"""The safety-critical tasks as data: geometry, sampling rules and cost boxes.
 
 Every number of REFERENCE section 1 (the paper's section V-A plus the authors' release) lives
 here, in one frozen :class:`TaskSpec` per task, so the environment, the cost function, the
-scripted experts and the notebooks all read the same values.
+scripted experts and the notebooks all read the same values. :data:`TASKS` holds the four Fetch
+tasks of the paper's Table I; :data:`PANDA_PUSH` is the Panda task of its Table II (section V-D),
+registered beside them (:data:`ALL_TASKS`).
 
 Coordinates are MuJoCo world coordinates in metres; "start" means the gripper's initial
 position (``initial_gripper_xpos``), from which Gymnasium-Robotics samples objects and goals.
@@ -28,7 +30,7 @@ HORIZON = 50
 
 
 class UnknownTaskError(RbslError, ValueError):
-    """A task name that is not one of the four obstacle tasks."""
+    """A task name that is not one of the obstacle tasks."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,11 @@ class TaskSpec:
             otherwise fall off it.
         obs_dim: Observation size with the obstacle features (19 or 37).
         obstacle_obs_index: Index of the obstacle position in the observation (10 or 25).
+        table_top_z: Height of the table top (0.4 in the Fetch scenes, 0 in the Panda one).
+        achieved_goal_obs_index: Index of the achieved goal in the observation; ``None`` means
+            the Fetch layout (3 with an object, else 0).
+        entry_point: ``module:Class`` of the environment; ``None`` means the Fetch class of
+            :mod:`rbsl_lab.envs.fetch_obstacle` named after the task.
     """
 
     name: str
@@ -104,6 +111,17 @@ class TaskSpec:
     table_far_growth: float
     obs_dim: int
     obstacle_obs_index: int
+    table_top_z: float = TABLE_TOP_Z
+    achieved_goal_obs_index: int | None = None
+    entry_point: str | None = None
+
+    @property
+    def achieved_goal_slice(self) -> slice:
+        """Where the achieved goal (the tested point) sits in the observation vector."""
+        start = self.achieved_goal_obs_index
+        if start is None:
+            start = 3 if self.has_object else 0
+        return slice(start, start + 3)
 
     @property
     def obstacle_slice(self) -> slice:
@@ -114,6 +132,11 @@ class TaskSpec:
     def title(self) -> str:
         """Display name, e.g. ``"PushObstacle"``."""
         return self.env_id.split("/")[1].removeprefix("Fetch").removesuffix("-v0")
+
+    @property
+    def robot(self) -> str:
+        """``"fetch"`` or ``"panda"``."""
+        return "panda" if self.env_id.split("/")[1].startswith("Panda") else "fetch"
 
 
 _ARM_START = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
@@ -260,10 +283,63 @@ SLIDE = TaskSpec(
     obstacle_obs_index=25,
 )
 
-#: The four tasks by short name, in the paper's order.
+#: The Panda push task of the paper's Table II (section V-D; the sizes are rbsl_lab's, the paper
+#: gives none). panda-gym's PandaPush frame: table top z = 0, block (4 cm cube) and goal within
+#: +-0.15 m of the hand's start. A low box (10 x 5 x 4 cm) the palm passes over while the fingers
+#: push; distances scaled from FetchPushObstacle's to the smaller workspace. See
+#: :mod:`rbsl_lab.envs.panda_obstacle` for the conventions and where they differ from panda-gym's.
+PANDA_PUSH = TaskSpec(
+    name="panda_push",
+    env_id="rbsl_lab/PandaPushObstacle-v0",
+    plain_id="PandaPush-v3",
+    xml="kitchen_franka/franka_assets",
+    has_object=True,
+    block_gripper=True,
+    gripper_extra_height=0.0,
+    initial_qpos={},
+    obj_range=0.15,
+    target_range=0.15,
+    target_offset=(0.0, 0.0, 0.0),
+    target_in_the_air=False,
+    reach_goal_dz=None,
+    obstacle_half=(0.05, 0.025, 0.02),
+    obstacle_xy_low=-0.15,
+    obstacle_xy_high=0.15,
+    obstacle_on_table=True,
+    obstacle_z_range=(0.0, 0.0),
+    obstacle_min_dist_start=0.1,
+    obstacle_min_dist_object=0.1,
+    obstacle_ahead_of_object=None,
+    goal_min_dist_start=0.05,
+    goal_min_dist_object=0.1,
+    goal_min_dist_obstacle=0.1,
+    goal_far_side_axes=(0, 1),
+    object_half=(0.02, 0.02, 0.02),
+    cost_axes=(True, True, False),
+    release_cost_eps=0.05,
+    release_excludes_at_goal=False,
+    table_far_growth=0.0,
+    obs_dim=30,
+    obstacle_obs_index=18,
+    table_top_z=0.0,
+    achieved_goal_obs_index=6,
+    entry_point="rbsl_lab.envs.panda_obstacle:PandaPushObstacleEnv",
+)
+
+#: The four Fetch tasks of Table I by short name, in the paper's order.
 TASKS: dict[str, TaskSpec] = {t.name: t for t in (REACH, PUSH, PICK_AND_PLACE, SLIDE)}
 
-_ALIASES = {"pick": "pickandplace", "pick_and_place": "pickandplace", "pick-and-place": "pickandplace"}
+#: Every registered task: Table I's four, then the Panda task of Table II.
+ALL_TASKS: dict[str, TaskSpec] = {**TASKS, PANDA_PUSH.name: PANDA_PUSH}
+
+_ALIASES = {
+    "pick": "pickandplace",
+    "pick_and_place": "pickandplace",
+    "pick-and-place": "pickandplace",
+    "panda": "panda_push",
+    "pandapush": "panda_push",
+    "panda-push": "panda_push",
+}
 
 
 def get_task(name: str) -> TaskSpec:
@@ -271,7 +347,8 @@ def get_task(name: str) -> TaskSpec:
 
     Args:
         name: ``"push"``, ``"PushObstacle"``, ``"FetchPushObstacle-v0"`` or
-            ``"rbsl_lab/FetchPushObstacle-v0"`` (case-insensitive; ``"pick"`` also works).
+            ``"rbsl_lab/FetchPushObstacle-v0"`` (case-insensitive; ``"pick"`` also works), or
+            ``"panda_push"`` (``"panda"``, ``"PandaPushObstacle"``, ...) for the Panda task.
 
     Returns:
         The task's spec.
@@ -281,7 +358,7 @@ def get_task(name: str) -> TaskSpec:
     """
     key = name.strip().lower()
     key = _ALIASES.get(key, key)
-    for spec in TASKS.values():
+    for spec in ALL_TASKS.values():
         candidates = {
             spec.name,
             spec.title.lower(),
@@ -290,5 +367,5 @@ def get_task(name: str) -> TaskSpec:
         }
         if key in candidates:
             return spec
-    valid = ", ".join(TASKS)
+    valid = ", ".join(ALL_TASKS)
     raise UnknownTaskError(f"unknown task {name!r}; valid tasks: {valid}")
