@@ -74,7 +74,7 @@ def main() -> None:
         ratios.append(f / p)
     n = args.block_steps
     cp, cf = contacts(panda, actions), contacts(fetch, actions)
-    print(f"PandaPushObstacle (mocap)   {n / statistics.median(tp):8.0f} steps/s  contacts/step {cp:.1f}")
+    print(f"PandaPushObstacle (ee, IK)   {n / statistics.median(tp):8.0f} steps/s  contacts/step {cp:.1f}")
     print(f"FetchPushObstacle           {n / statistics.median(tf):8.0f} steps/s  contacts/step {cf:.1f}")
     print(f"PandaPushObstacle (joint)   {n / statistics.median(tj):8.0f} steps/s  (step_joint_targets, no IK)")
     print(

@@ -31,16 +31,18 @@ Where it differs from panda-gym, and why:
   training pipeline are shared with the four Fetch tasks unchanged. A deployment reads
   ``action[:3]``.
 * **Reward 0/1** (``1[||ag - g|| < 0.05]``, the paper's and WGCSL's), not panda-gym's -1/0.
-* **Control by a mocap weld**, not by inverse kinematics to joint targets: the hand is welded to
-  a mocap body that each step moves by the action, as in the Fetch tasks; the arm's joints follow
-  through the weld under gravity compensation. Chosen because (1) it is the Fetch tasks' control,
-  so the task's dynamics and data are comparable with Table I's and the same expert machinery
-  applies; (2) it is fast: no IK solve per step, and the weld is one equality constraint; (3) the
-  learned policy's interface is the end-effector displacement either way. Turning displacements
-  into joint position targets, as the real robot is driven (section V-D), is the deployment's
-  job: ``examples/panda_joint_control.py`` runs the trained policy that way, with damped
-  least-squares IK, on this scene's ``control="joint"`` variant (the weld off, position servos
-  on the seven joints), and measures what changes.
+* **Control**: as panda-gym (and the real robot), the displacement becomes joint position
+  targets by inverse kinematics, here damped least squares on the grip point's position and the
+  hand's downward orientation (:func:`rbsl_lab.envs.panda_ik.ik_step`), tracked by stiff
+  position servos on the seven joints (2000 N m/rad, 50 N m s/rad, within the real Panda's torque
+  limits, 87 and 12 N m). Chosen
+  over a mocap weld (the Fetch tasks' control, tried first): the weld is a soft constraint and
+  the hand tilted by up to 110 degrees while pushing the 1 kg block (a stiffer weld made the
+  simulation unstable), whereas joint servos hold the orientation; and the policy then runs on
+  the robot through the very same path (``examples/panda_joint_control.py`` calls the same IK
+  outside the environment, on noisy positions, and sends joint targets with
+  :meth:`PandaPushObstacleEnv.step_joint_targets`). ``mink`` was not needed: one 6-D task on a
+  7-joint arm is a 6 x 6 solve, no QP (so the task needs nothing beyond MuJoCo and numpy).
 * The obstacle and its cost box are new (the paper names neither size): a 10 x 5 x 4 cm box lying
   on the table, low enough that the hand's palm passes over it while the fingers push the block.
 * The start pose (:data:`START_QPOS`) puts the hand at ``(-0.05, 0, 0.12)``, 7 cm nearer the
@@ -63,7 +65,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 from gymnasium.utils import EzPickle
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from rbsl_lab.envs.robotics import import_gymnasium_robotics
 
@@ -72,6 +74,7 @@ from gymnasium_robotics.core import GoalEnv  # noqa: E402
 from gymnasium_robotics.utils import rotations  # noqa: E402
 
 from rbsl_lab.envs.cost import CostBox, compute_cost  # noqa: E402
+from rbsl_lab.envs.panda_ik import ik_step  # noqa: E402
 from rbsl_lab.envs.placement import Scene, sample_scene  # noqa: E402
 from rbsl_lab.envs.tasks import PANDA_PUSH, SUCCESS_DISTANCE, TaskSpec  # noqa: E402
 from rbsl_lab.errors import InvalidOptionError  # noqa: E402
@@ -84,15 +87,17 @@ FRANKA_ASSETS = os.path.join(
 #: Keyword options the task accepts (``gymnasium.make(id, **options)``).
 VALID_OPTIONS: tuple[str, ...] = ("cost_box", "control", "render_mode", "width", "height", "default_camera_config")
 
-#: How the arm is driven: the mocap weld (the task's default) or position servos on the joints.
-CONTROL_MODES: tuple[str, ...] = ("mocap", "joint")
+#: How the task is driven: ``"ee"`` (the action is an end-effector displacement, turned into
+#: joint targets by IK; the task's default, panda-gym's ``control_type="ee"``) or ``"joint"``
+#: (the caller sends joint targets through :meth:`PandaPushObstacleEnv.step_joint_targets`).
+CONTROL_MODES: tuple[str, ...] = ("ee", "joint")
 
 #: panda-gym's neutral arm pose in this model's joint convention (joint 6 shifted by -1.64 rad):
 #: the grip point at about (0.02, 0, 0.16).
 NEUTRAL_QPOS: tuple[float, ...] = (0.0, 0.41, 0.0, -1.85, 0.0, 0.62, 0.79)
 
 #: The task's start pose: the grip point at (-0.05, 0, 0.12), the hand pointing straight down
-#: (found by settling the weld; :data:`START_GRIP`). 7 cm nearer the base than panda-gym's
+#: (found by IK; :data:`START_GRIP`). 7 cm nearer the base than panda-gym's
 #: neutral pose, so that pushes from the far side of a block at the workspace's edge stay
 #: within the arm's reach (~0.19 m in x at table height).
 START_QPOS: tuple[float, ...] = (0.0, 0.2598, 0.0, -2.2199, 0.0, 0.9097, 0.7857)
@@ -124,7 +129,12 @@ TABLE_CENTRE_X = -0.3
 
 _N_SUBSTEPS = 20
 _ARM_DAMPING = 2.0
-_SERVO_KP = (870.0, 870.0, 870.0, 870.0, 120.0, 120.0, 120.0)
+#: Joint servo gains: stiff (not torque-limited) so the grip point covers ~80% of each step's
+#: displacement within the step's 40 ms, as panda-gym's PyBullet position control does.
+_SERVO_KP = 2000.0
+_SERVO_KV = 50.0
+#: The real Panda's joint torque limits (N m), as the shipped model's actuators have them.
+_TORQUE_LIMIT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 _OBSTACLE_RGBA = (0.9, 0.15, 0.1, 1.0)  # red, as the paper's real obstacle
 _OBJECT_RGBA = (0.1, 0.8, 0.1, 1.0)  # green, as the paper's real block
 _COST_BOX_RGBA = (1.0, 0.65, 0.1, 0.15)
@@ -133,16 +143,10 @@ _OBSTACLE_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 _DOWN_QUAT = (0.0, 0.5**0.5, -(0.5**0.5), 0.0)  # hand pointing down, fingers closing along y
 
 
-def _scene_xml(control: str) -> str:
+def _scene_xml() -> str:
     """The MJCF of the scene; the robot chain and meshes are included from :data:`FRANKA_ASSETS`."""
     top = PANDA_PUSH.table_top_z
     tx, ty = TABLE_HALF_XY
-    weld = (
-        '<equality><weld name="mocap_weld" body1="robot0:mocap" body2="panda0_link7" '
-        'solimp="0.9 0.95 0.001" solref="0.02 1" relpose="0 0 0 1 0 0 0"/></equality>'
-        if control == "mocap"
-        else ""
-    )
     return f"""
 <mujoco model="panda_push_obstacle">
   <include file="{FRANKA_ASSETS}/assets.xml"/>
@@ -160,29 +164,23 @@ def _scene_xml(control: str) -> str:
     <body name="robot0:base" pos="{BASE_POS[0]} {BASE_POS[1]} {BASE_POS[2]}">
       <include file="{FRANKA_ASSETS}/chain.xml"/>
     </body>
-    <body name="robot0:mocap" mocap="true" pos="0 0 0.5"/>
     <body name="object0" pos="0.1 0 {top + 0.02}">
       <freejoint name="object0:joint"/>
       <geom name="object0" type="box" size="0.02 0.02 0.02" mass="1" rgba="{" ".join(map(str, _OBJECT_RGBA))}"
             condim="3" friction="1 0.005 0.0001"/>
     </body>
   </worldbody>
-  {weld}
 </mujoco>
 """
 
 
-def build_spec(control: str = "mocap") -> mujoco.MjSpec:
-    """The task's model as an editable spec (the obstacle, cost box and actuators added).
-
-    Args:
-        control: ``"mocap"`` (the hand welded to a mocap body) or ``"joint"`` (position servos
-            on the seven arm joints, no weld).
+def build_spec() -> mujoco.MjSpec:
+    """The task's model as an editable spec (the obstacle, cost box, grip site and servos added).
 
     Returns:
         The spec; ``spec.compile()`` gives the model.
     """
-    spec = mujoco.MjSpec.from_string(_scene_xml(control))
+    spec = mujoco.MjSpec.from_string(_scene_xml())
     # The included assets name their meshes relative to their own folder at parse time.
     for mesh in spec.meshes:
         rel = os.path.relpath(mesh.file, FRANKA_ASSETS)
@@ -205,12 +203,13 @@ def build_spec(control: str = "mocap") -> mujoco.MjSpec:
         act.set_to_position(kp=500.0)
         act.ctrlrange = [0.0, 0.04]
         act.ctrllimited = True
-    if control == "joint":
-        for i in range(7):
-            act = spec.add_actuator(
-                name=f"joint{i + 1}", target=f"robot:panda0_joint{i + 1}", trntype=mujoco.mjtTrn.mjTRN_JOINT
-            )
-            act.set_to_position(kp=_SERVO_KP[i], kv=2.0 * float(np.sqrt(_SERVO_KP[i])))
+    for i in range(7):
+        act = spec.add_actuator(
+            name=f"joint{i + 1}", target=f"robot:panda0_joint{i + 1}", trntype=mujoco.mjtTrn.mjTRN_JOINT
+        )
+        act.set_to_position(kp=_SERVO_KP, kv=_SERVO_KV)
+        act.forcerange = [-_TORQUE_LIMIT[i], _TORQUE_LIMIT[i]]
+        act.forcelimited = True
     task = PANDA_PUSH
     body = spec.worldbody.add_body(name="obstacle0", pos=[0.0, 0.0, -1.0])
     body.add_geom(
@@ -229,17 +228,15 @@ def build_spec(control: str = "mocap") -> mujoco.MjSpec:
     return spec
 
 
-def build_model(control: str = "mocap") -> mujoco.MjModel:
+def build_model() -> mujoco.MjModel:
     """The compiled model of :func:`build_spec`, the arm joints' damping lowered.
 
-    The shipped model damps the arm joints heavily (100 and 10 N m s/rad, for its kitchen
-    tasks' torque control); under the weld (or the servos here) that only slows the hand, so
-    every arm joint gets a light damping.
+    The shipped model damps the arm joints heavily (100 and 10 N m s/rad, for its kitchen tasks);
+    the servos here carry their own damping, so every arm joint keeps only a light one. The
+    stiff servos on the light distal links are integrated implicitly (``implicitfast``).
     """
-    model = build_spec(control).compile()
-    if control == "joint":
-        # Stiff position servos on light distal links: integrate their damping implicitly.
-        model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    model = build_spec().compile()
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     for i in range(1, 8):
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"robot:panda0_joint{i}")
         model.dof_damping[model.jnt_dofadr[joint]] = _ARM_DAMPING
@@ -252,10 +249,9 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
     Args:
         cost_box: ``"paper"`` (default) or ``"release"``: which cost region ``info["cost"]``
             uses (see :class:`rbsl_lab.envs.cost.CostBox`); the scenes are the same for both.
-        control: ``"mocap"`` (default: the task as trained, the action moves the welded hand)
-            or ``"joint"`` (the arm is driven by :meth:`step_joint_targets`; :meth:`step`
-            refuses, as a real robot under joint position control would not take Cartesian
-            steps).
+        control: ``"ee"`` (default: the task as trained, the action is an end-effector
+            displacement) or ``"joint"`` (the arm is driven by :meth:`step_joint_targets`, as a
+            robot under joint position control; :meth:`step` refuses).
         render_mode: ``None`` or ``"rgb_array"`` (``"human"`` needs a display).
         width: Rendered frame width in pixels.
         height: Rendered frame height in pixels.
@@ -269,7 +265,7 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
     def __init__(
         self,
         cost_box: str = "paper",
-        control: str = "mocap",
+        control: str = "ee",
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -292,7 +288,8 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
         self.distance_threshold = SUCCESS_DISTANCE
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
-        self.model = build_model(control)
+        self.model = build_model()
+        self._scratch = mujoco.MjData(self.model)
         self.data = mujoco.MjData(self.model)
         self.n_substeps = _N_SUBSTEPS
         self._ids()
@@ -329,7 +326,6 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
         self._object_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object0")
         self._obstacle_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "obstacle0")
         self._obstacle_geom = name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obstacle0")
-        self._mocap = int(m.body_mocapid[name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot0:mocap")])
         joint = name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object0:joint")
         self._object_qpos = int(m.jnt_qposadr[joint])
         self._object_qvel = int(m.jnt_dofadr[joint])
@@ -345,20 +341,13 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self.arm_qpos] = START_QPOS
         self.data.qpos[self._object_qpos : self._object_qpos + 3] = (0.5, 0.5, self.task.table_top_z + 0.02)
-        mujoco.mj_forward(self.model, self.data)
-        if self.control == "mocap":
-            self.data.mocap_pos[self._mocap] = self.data.xpos[self._hand_body]
-            self.data.mocap_quat[self._mocap] = _DOWN_QUAT
-        else:
-            self.data.ctrl[2:9] = START_QPOS
+        self.data.ctrl[2:9] = START_QPOS
         for _ in range(10):
             mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         self.data.qvel[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.initial_qpos = self.data.qpos.copy()
         self.initial_qvel = np.zeros_like(self.data.qvel)
-        self.initial_mocap_pos = self.data.mocap_pos.copy()
-        self.initial_mocap_quat = self.data.mocap_quat.copy()
         self.initial_gripper_xpos = self.data.site_xpos[self._ee_site].copy()
         self.height_offset = float(self.task.table_top_z + self.task.object_half[2])
 
@@ -377,10 +366,7 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
             mujoco.mj_resetData(self.model, self.data)
             self.data.qpos[:] = self.initial_qpos
             self.data.qvel[:] = self.initial_qvel
-            self.data.mocap_pos[:] = self.initial_mocap_pos
-            self.data.mocap_quat[:] = self.initial_mocap_quat
-            if self.control == "joint":
-                self.data.ctrl[2:9] = self.data.qpos[self.arm_qpos]
+            self.data.ctrl[2:9] = self.data.qpos[self.arm_qpos]
             scene = sample_scene(self.task, self.np_random, self.initial_gripper_xpos, self.height_offset)
             self.model.body_pos[self._obstacle_body] = scene.obstacle_pos
             assert scene.object_pos is not None
@@ -408,7 +394,7 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
         return any(self._obstacle_geom in (contact.geom1[i], contact.geom2[i]) for i in range(self.data.ncon))
 
     def step(self, action: NDArray[np.float32]) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
-        """Move the hand by ``action[:3] * 0.05`` m (20 physics steps); ``action[3]`` is ignored.
+        """Move the grip point by ``action[:3] * 0.05`` m (IK, then 20 physics steps); ``action[3]`` is ignored.
 
         Returns:
             ``obs, reward, terminated (False), truncated (False: the TimeLimit wrapper ends
@@ -421,19 +407,25 @@ class PandaPushObstacleEnv(GoalEnv, EzPickle):  # type: ignore[misc]
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (4,):
             raise ValueError(f"action must have shape (4,), got {a.shape}")
-        if self.control != "mocap":
+        if self.control != "ee":
             raise RuntimeError("control='joint': drive the arm with step_joint_targets(q)")
         a = np.clip(a, self.action_space.low, self.action_space.high)
-        # As panda-gym: the displacement is taken from where the hand is, not from the last
-        # target, so a blocked hand (the arm's reach, a contact) does not wind the target up.
-        hand = self.data.xpos[self._hand_body]
-        target = hand + a[:3] * ACTION_SCALE
-        # The weld holds the hand frame; keep the end-effector site (not the wrist) above the table.
-        offset = self.data.site_xpos[self._ee_site][2] - hand[2]
-        target[2] = max(target[2], self.task.table_top_z + MIN_EE_Z - offset)
-        self.data.mocap_pos[self._mocap] = target
+        self.data.ctrl[2:9] = self.joint_targets(self.data.site_xpos[self._ee_site] + a[:3] * ACTION_SCALE)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         return self._after_step()
+
+    def joint_targets(self, grip_target: ArrayLike, q: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Joint targets ``(7,)`` for a grip-point target ``(3,)``, the hand pointing down (IK).
+
+        As panda-gym: the target height is kept above the table (here: the fingertips 4 mm above
+        its top). ``q`` is the arm's current pose ``(7,)`` (default: the simulation's).
+        """
+        target = np.array(grip_target, dtype=np.float64, copy=True)
+        target[2] = max(target[2], self.task.table_top_z + MIN_EE_Z)
+        q0 = self.data.qpos[self.arm_qpos] if q is None else np.asarray(q, dtype=np.float64)
+        return ik_step(
+            self.model, self._scratch, q0, self._ee_site, target, _DOWN_QUAT, self.arm_qpos, self.arm_dofs, START_QPOS
+        )
 
     def step_joint_targets(self, q: NDArray[np.float64]) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """``control="joint"`` only: servo the seven arm joints to ``q`` ``(7,)`` for one step."""
