@@ -43,7 +43,7 @@ class TrainConfig:
         algo: ``gcsl``, ``wgcsl``, ``gofar``, ``amlag`` or ``rbsl``.
             Allowed: one of gcsl, wgcsl, gofar, amlag, rbsl.
         task: Short task name.
-            Allowed: one of reach, push, pickandplace, slide.
+            Allowed: one of reach, push, pickandplace, slide, panda_push.
         mix: Expert-random mixture, e.g. ``"0.5-0.5"``.
             Allowed: an EXPERT-RANDOM mixture summing to 1.
         seed: Run seed (network init, sampling).

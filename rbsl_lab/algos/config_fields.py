@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from rbsl_lab.envs.tasks import HORIZON
+from rbsl_lab.envs.tasks import ALL_TASKS, HORIZON
 from rbsl_lab.errors import InvalidOptionError
 
 
@@ -132,7 +132,7 @@ _CYCLES = _int(1, 10_000_000)
 #: Every TrainConfig field -> its rule (the docstrings of TrainConfig quote ``describe()``).
 FIELD_RULES: dict[str, FieldRule] = {
     "algo": _choice("gcsl", "wgcsl", "gofar", "amlag", "rbsl"),
-    "task": _choice("reach", "push", "pickandplace", "slide"),
+    "task": _choice(*ALL_TASKS),
     "mix": FieldRule(str, mixture=True),
     "seed": _int(0, 2**32 - 1),
     "preset": _choice("smoke", "tiny", "small", "paper"),

@@ -29,6 +29,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from rbsl_lab.data.experts.panda_push import _PandaPushController
 from rbsl_lab.data.experts.pick_and_place import _PickAndPlaceController
 from rbsl_lab.data.experts.planning import _Controller
 from rbsl_lab.data.experts.push import _PushController
@@ -82,6 +83,7 @@ _CONTROLLERS: dict[str, type[_Controller]] = {
     "push": _PushController,
     "pickandplace": _PickAndPlaceController,
     "slide": _SlideController,
+    "panda_push": _PandaPushController,
 }
 
 

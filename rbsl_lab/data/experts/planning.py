@@ -420,12 +420,14 @@ def _toward_split(
     return np.array([xy[0], xy[1], z, gripper])
 
 
-#: Table tops (x-y rectangle, before the far-side growth) of the stock Fetch scenes.
+#: Table tops (x-y rectangle, before the far-side growth) of the stock Fetch scenes and the Panda's.
 _TABLE_XY = {
     "reach": ((1.05, 0.40), (1.55, 1.10)),
     "push": ((1.05, 0.40), (1.55, 1.10)),
     "pickandplace": ((1.05, 0.40), (1.55, 1.10)),
     "slide": ((0.699, 0.300), (1.949, 1.200)),
+    # the Panda: its table (x -0.85..0.25) cut to where the hand reaches pointing down
+    "panda_push": ((-0.28, -0.35), (0.22, 0.35)),
 }
 
 
