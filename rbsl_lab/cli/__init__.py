@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from rbsl_lab.cli import datasets, exercises, results, tasks, training, tui, viz
+from rbsl_lab.cli import datasets, deploy, exercises, results, tasks, training, tui, viz
 from rbsl_lab.cli.common import EXIT_USAGE, Parser
 from rbsl_lab.errors import RbslError
 from rbsl_lab.run_state import RunCancelled
@@ -26,6 +26,7 @@ _GROUPS = (
     training.register,
     results.register,
     viz.register,
+    deploy.register,
     exercises.register,
     tui.register,
 )

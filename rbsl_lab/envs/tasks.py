@@ -369,3 +369,40 @@ def get_task(name: str) -> TaskSpec:
             return spec
     valid = ", ".join(ALL_TASKS)
     raise UnknownTaskError(f"unknown task {name!r}; valid tasks: {valid}")
+
+
+def _xyz(name: str) -> list[str]:
+    return [f"{name}.{a}" for a in "xyz"]
+
+
+def observation_layout(spec: TaskSpec) -> tuple[str, ...]:
+    """The name of every observation entry, in order (``len == spec.obs_dim``).
+
+    Names are ``<quantity>.<axis>``; positions in metres (world frame), Fetch's velocities per
+    step (Gymnasium-Robotics multiplies them by ``dt``), the Panda's in m/s and rad/s
+    (panda-gym's). A deployment fills an observation vector by these names; the exported
+    policy graph carries the list in its metadata (:mod:`rbsl_lab.deploy`).
+
+    Args:
+        spec: The task.
+
+    Returns:
+        ``spec.obs_dim`` names.
+    """
+    obstacle = [*_xyz("obstacle_pos"), *(f"obstacle_rot.{a}" for a in ("roll", "pitch", "yaw"))]
+    obstacle += _xyz("obstacle_minus_grip")
+    if spec.robot == "panda":
+        names = [*_xyz("grip_pos"), *_xyz("grip_vel"), *_xyz("object_pos")]
+        names += [f"object_rot.{a}" for a in ("roll", "pitch", "yaw")]
+        names += [*_xyz("object_vel"), *_xyz("object_angvel"), *obstacle, *_xyz("obstacle_minus_object")]
+    elif spec.has_object:
+        names = [*_xyz("grip_pos"), *_xyz("object_pos"), *_xyz("object_rel_pos"), "finger_left", "finger_right"]
+        names += [f"object_rot.{a}" for a in ("roll", "pitch", "yaw")]
+        names += [*_xyz("object_velp"), *_xyz("object_velr"), *_xyz("grip_velp"), "finger_vel_left"]
+        names += ["finger_vel_right", *obstacle, *_xyz("obstacle_minus_object")]
+    else:
+        names = [*_xyz("grip_pos"), "finger_left", "finger_right", *_xyz("grip_velp"), "finger_vel_left"]
+        names += ["finger_vel_right", *obstacle]
+    if len(names) != spec.obs_dim:  # pragma: no cover - a spec/layout mismatch is a bug here
+        raise AssertionError(f"{spec.name}: layout has {len(names)} names, obs_dim is {spec.obs_dim}")
+    return tuple(names)
