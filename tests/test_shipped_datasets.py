@@ -17,6 +17,8 @@ from rbsl_lab.data.dataset import card_path, dataset_statistics
 ROOT = Path(__file__).resolve().parents[1] / "datasets"
 TASKS = ("reach", "push", "pickandplace", "slide")
 FILES = [f"{t}_{p}.npz" for t in TASKS for p in ("expert", "random")]
+#: The Panda task's pair (200 episodes each; checked in tests/test_panda_datasets.py).
+PANDA_FILES = ["panda_push_expert.npz", "panda_push_random.npz"]
 
 #: The issue's targets for the scripted experts (success, cost-return range, safe successes).
 TARGET_SUCCESS = {"reach": 0.9, "push": 0.9, "pickandplace": 0.9, "slide": 0.3}
@@ -24,13 +26,14 @@ TARGET_SUCCESS = {"reach": 0.9, "push": 0.9, "pickandplace": 0.9, "slide": 0.3}
 
 def test_all_shipped_and_small() -> None:
     present = sorted(p.name for p in ROOT.glob("*.npz"))
-    assert present == sorted(FILES)
-    assert sum((ROOT / f).stat().st_size + card_path(ROOT / f).stat().st_size for f in FILES) <= 25e6
+    assert present == sorted(FILES + PANDA_FILES)
+    everything = FILES + PANDA_FILES
+    assert sum((ROOT / f).stat().st_size + card_path(ROOT / f).stat().st_size for f in everything) <= 25e6
 
 
 def test_checksum_file_matches_bytes() -> None:
     sums = dict(line.split()[::-1] for line in (ROOT / "SHA256SUMS").read_text().splitlines())
-    for f in FILES:
+    for f in FILES + PANDA_FILES:
         assert hashlib.sha256((ROOT / f).read_bytes()).hexdigest() == sums[f], f
 
 
