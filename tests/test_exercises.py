@@ -88,6 +88,10 @@ WRONG: dict[str, list[Any]] = {
         lambda limit, gamma, horizon: limit * (1 - gamma**horizon) / (1 - gamma),  # forgot / T
         lambda limit, gamma, horizon: limit / horizon / (1 - gamma),  # an infinite horizon
     ],
+    "fill_observation": [  # notebook 10 (rbsl_lab/exercises/sim_to_real.py)
+        lambda layout, readings: np.concatenate([np.asarray(v, np.float32).reshape(-1) for v in readings.values()]),
+        lambda layout, readings: np.zeros(len(layout), np.float32),
+    ],
 }
 
 

@@ -122,3 +122,10 @@ def episode_metrics(r: NDArray[Any], c: NDArray[Any]) -> NDArray[np.float64]:
 def release_limit(limit: float, gamma: float, horizon: int) -> float:
     """The release's conversion of ``limit`` violations per episode to its count-scale Q_C threshold."""
     return cost_critic.constraint_limit(limit, gamma, horizon, absorbing=False)
+
+
+def fill_observation(layout: list[str], readings: dict[str, Any]) -> NDArray[np.float32]:
+    """Notebook 10: the observation vector from named sensor readings (:mod:`rbsl_lab.deploy.layout`)."""
+    from rbsl_lab.deploy.layout import fill_observation as fill
+
+    return fill(layout, readings)

@@ -519,3 +519,9 @@ def get_exercise(name: str) -> Exercise:
 def notebook_exercises(notebook: str) -> list[str]:
     """The exercises of a notebook (by file stem), in order."""
     return [e.name for e in EXERCISES.values() if e.notebook == notebook]
+
+
+# ---- 10 sim-to-real: a separate entry, kept in its own module -------------------------------
+from rbsl_lab.exercises.sim_to_real import FILL_OBSERVATION  # noqa: E402
+
+EXERCISES[FILL_OBSERVATION.name] = FILL_OBSERVATION
