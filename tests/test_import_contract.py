@@ -29,7 +29,10 @@ def test_import_loads_no_heavy_modules_and_prints_nothing() -> None:
     loaded = json.loads(loaded_line)
     assert loaded == dict.fromkeys(HEAVY, False), f"loaded at import: {[m for m, v in loaded.items() if v]}"
     assert json.loads(ids_line) == sorted(
-        f"rbsl_lab/Fetch{t}Obstacle-v0" for t in ("Reach", "Push", "PickAndPlace", "Slide")
+        [
+            *(f"rbsl_lab/Fetch{t}Obstacle-v0" for t in ("Reach", "Push", "PickAndPlace", "Slide")),
+            "rbsl_lab/PandaPushObstacle-v0",
+        ]
     )
 
 
