@@ -12,6 +12,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rbsl_lab.viz.camera import Camera
+
+#: A view of the Panda scene for the 3-D view and the frames (the viz default looks at the Fetch
+#: scenes, which stand elsewhere in the world frame).
+PANDA_CAMERA = Camera(lookat=(-0.1, 0.0, 0.05), distance=1.3, azimuth=150.0, elevation=-30.0)
+
 
 def panda_frame(seed: int = 0, width: int = 480, height: int = 360) -> NDArray[np.uint8]:
     """An ``rgb_array`` frame ``(H, W, 3)`` of PandaPushObstacle after ``reset(seed)``."""
