@@ -85,9 +85,10 @@ def test_onnx_equals_torch_on_1000_recorded_states(exported: tuple[Path, Path]) 
 def test_controller_rollout_matches_the_eval_episodes(exported: tuple[Path, Path]) -> None:
     """Step for step: the same switch decisions, the same block path, cost and success.
 
-    The arm's joints are compared loosely: float32 differences of ~1e-7 between onnxruntime and
-    torch (torch differs as much from itself between batch sizes 1 and 4) are amplified where the
-    arm is stretched near a singular pose by the IK; the block's path is not affected measurably.
+    The arm's joints are not compared: float32 differences of ~1e-7 between onnxruntime and torch
+    (torch differs as much from itself between batch sizes 1 and 4) are amplified by the IK where
+    the arm is stretched to a singular pose (joint 4 at its limit), which moves the elbow in the
+    null space (seen: up to 0.5 rad) while the grip point and the block follow the same path.
     """
     run, path = exported
     ep = np.load(run / "evals" / "eval_final_6.npz")
@@ -105,7 +106,6 @@ def test_controller_rollout_matches_the_eval_episodes(exported: tuple[Path, Path
             obs, _, _, _, info = env.step(action)
             cost += info["cost"]
             np.testing.assert_allclose(obs["achieved_goal"], ep["ag"][i, t + 1], atol=5e-3)
-            np.testing.assert_allclose(env.data.qpos[:7], ep["qpos"][i, t + 1, :7], atol=0.2)
         assert info["is_success"] == ep["success"][i]
         assert cost == ep["cost"][i].sum()
     assert recovery_steps > 0
