@@ -219,3 +219,17 @@ def test_core_import_loads_no_deploy_dependency() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
+
+
+def test_notebook_helpers_find_the_switch_in_the_graph(exported: tuple[Path, Path]) -> None:
+    from rbsl_lab.teaching.sim_to_real_views import graph_ops, recovery_share_by_limit, switch_nodes
+
+    _, path = exported
+    ops = dict(graph_ops(path))
+    assert ops["Gemm"] >= 6 and ops["Greater"] == 1  # three MLPs; one comparison (eq. 5)
+    nodes = switch_nodes(path)
+    assert any(n.startswith("Greater(") and "limit" in n for n in nodes)
+    assert any(n.startswith("Where(") for n in nodes)
+    o, g = recorded_states(200)
+    shares = recovery_share_by_limit(path, o, g, [0.0, 0.3, 0.6, 10.0])
+    assert shares == sorted(shares, reverse=True) and shares[-1] == 0.0
