@@ -24,6 +24,16 @@ def _box(point: Any, obstacle: Any, half_width: Any) -> Any:
     return np.abs(point - obstacle)
 
 
+def _fill_with(layout: list[str], readings: dict[str, Any], axes: dict[str, int]) -> Any:
+    out = np.zeros(len(layout), np.float32)
+    for i, name in enumerate(layout):
+        quantity, _, axis = name.partition(".")
+        if quantity in readings:
+            value = readings[quantity]
+            out[i] = np.asarray(value, np.float64).reshape(-1)[axes.get(axis, 0)] if axis else float(value)
+    return out
+
+
 def _ref_limit(limit: float, gamma: float, horizon: int) -> float:
     return limit / horizon * (1 - gamma**horizon) / (1 - gamma)
 
@@ -210,6 +220,21 @@ WRONG: dict[str, dict[str, Any]] = {
         "gamma^T without 1 -": lambda limit, gamma, horizon: limit / horizon * gamma**horizon / (1 - gamma),
         "floor division": lambda limit, gamma, horizon: float(limit // horizon) * (1 - gamma**horizon) / (1 - gamma),
         "wrong shape: an array of one": lambda limit, gamma, horizon: np.array([_ref_limit(limit, gamma, horizon)]),
+    },
+    "fill_observation": {  # notebook 10 (rbsl_lab/exercises/sim_to_real.py)
+        "the readings' order, not the layout's": lambda layout, readings: np.concatenate(
+            [np.asarray(v, np.float32).reshape(-1) for v in readings.values()]
+        ),
+        "all zeros": lambda layout, readings: np.zeros(len(layout), np.float32),
+        "wrong dtype (integers)": lambda layout, readings: ref.fill_observation(layout, readings).astype(np.int64),
+        "off by one: axis index + 1": lambda layout, readings: _fill_with(layout, readings, {"x": 1, "y": 2, "z": 0}),
+        "roll, pitch, yaw as z, y, x": lambda layout, readings: _fill_with(
+            layout, readings, {"x": 0, "y": 1, "z": 2, "roll": 2, "pitch": 1, "yaw": 0}
+        ),
+        "NaN for a quantity not read": lambda layout, readings: np.where(
+            [n.split(".")[0] in readings for n in layout], ref.fill_observation(layout, readings), np.nan
+        ).astype(np.float32),
+        "wrong shape: one row per quantity": lambda layout, readings: ref.fill_observation(layout, readings)[None],
     },
 }
 
