@@ -24,7 +24,8 @@ run. The file is the run directory's single-writer lock and its heartbeat at onc
 :func:`read_state` derives a run's state from its directory alone, so the command line,
 sweeps, the terminal app and notebooks agree: ``running``, ``done``, ``failed``, ``cancelled``,
 ``interrupted`` (owner gone without finishing; resume it), or ``unreadable`` (a directory whose
-files do not parse). Runs that a front end has queued but not started are not on disk: queues
+files do not parse). A run with a ``summary.json`` is ``done`` whatever its state file says: the
+summary is its last write. Runs that a front end has queued but not started are not on disk: queues
 belong to the front end that holds them.
 
 This module is light (no torch): front ends read many run directories with it.
@@ -179,13 +180,18 @@ def read_state(run_dir: Path, now: float | None = None) -> RunState:
     state = str(record["state"])
     if state == "running" and not owner_alive(record, now):
         state = "interrupted"
+    if state in RESUMABLE and (run_dir / "summary.json").exists():
+        # the summary is a run's last write: its owner died (or was stopped) after it, before
+        # recording ``done``; the run is complete (``train --resume`` refuses it as such)
+        state = "done"
     started, beat = record.get("started"), record.get("heartbeat")
+    cycles = int(record.get("cycles") or 0)
     return RunState(
         state=state,
-        cycle=int(record.get("cycle") or 0),
-        cycles=int(record.get("cycles") or 0),
+        cycle=cycles if state == "done" else int(record.get("cycle") or 0),
+        cycles=cycles,
         pid=record.get("pid") if isinstance(record.get("pid"), int) else None,
-        error=record.get("error"),
+        error=None if state == "done" else record.get("error"),
         started=started if isinstance(started, int | float) else None,
         heartbeat=beat if isinstance(beat, int | float) else None,
         elapsed=_elapsed(record, now if state == "running" else None),

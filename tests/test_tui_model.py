@@ -123,3 +123,76 @@ def test_form_small_preset_needs_the_cached_datasets(tmp_path: Path, monkeypatch
     # another folder given with --data-dir: the cache is not consulted
     monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "empty"))
     assert check_form(half, tmp_path / "runs", data_dir=tmp_path).errors == {}
+
+
+def test_scan_lists_each_real_directory_once_with_links_inside_and_outside(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    root = tmp_path / "runs"
+    make_run(root, "rbsl", 0)
+    make_run(root / "grid", "gcsl", 0)
+    (root / "sub").mkdir()
+    (root / "sub" / "up").symlink_to("..")  # a link back to the root: every run again, forever
+    (root / "grid" / "again").symlink_to(root / "grid")
+    outside = tmp_path / "elsewhere"
+    make_run(outside, "wgcsl", 1)
+    (root / "ext").symlink_to(outside)  # a link out of the root: followed, once
+    (root / "ext2").symlink_to(outside)
+    (outside / "back").symlink_to(root)
+    keys = [r.key for r in RunScanner(root).scan()]
+    assert keys == ["ext/wgcsl_reach_0.1-0.9_s1", "grid/gcsl_reach_0.1-0.9_s0", "rbsl_reach_0.1-0.9_s0"]
+    # a root that is itself a link scans the same
+    (tmp_path / "alias").symlink_to(root)
+    assert len(RunScanner(tmp_path / "alias").scan()) == 3
+
+
+def test_a_run_with_a_summary_is_done_even_if_its_owner_died_before_saying_so(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    from rbsl_lab.run_state import read_state
+
+    run_dir = make_run(tmp_path, "rbsl", 0)
+    status = json.loads((run_dir / "status.json").read_text())
+    for state in ("running", "cancelled", "interrupted"):  # a dead pid: the owner died after the summary
+        (run_dir / "status.json").write_text(json.dumps({**status, "state": state, "cycle": 3, "ended": None}))
+        st = read_state(run_dir)
+        assert (st.state, st.error, st.cycle) == ("done", None, st.cycles)
+        (row,) = RunScanner(tmp_path).scan()
+        assert (row.state, row.progress, row.note) == ("done", 1.0, None)
+    (run_dir / "summary.json").unlink()
+    assert read_state(run_dir).state == "interrupted"
+
+
+def test_a_done_run_with_a_damaged_log_shows_done_and_says_so(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    run_dir = make_run(tmp_path, "rbsl", 0, curve=((0.3, 8.0), (0.6, 5.0), (0.85, 3.5)))
+    metrics = run_dir / "metrics.jsonl"
+    whole = metrics.read_bytes()
+    metrics.write_bytes(whole[:-25])  # the last line cut short, as by a kill or a full disk
+    (row,) = RunScanner(tmp_path).scan()
+    assert (row.state, row.success, row.eval_label) == ("done", 0.85, "final")
+    assert row.note == f"{metrics}: the log is damaged (its last line is cut short)"
+    metrics.write_bytes(whole + b"{not json\n")  # a whole line that does not parse: the summary still holds the results
+    (row,) = RunScanner(tmp_path).scan()
+    assert (row.state, row.success) == ("done", 0.85)
+    assert row.note == (
+        f"{metrics}: unreadable (JSONDecodeError): the log is damaged; the results shown come from summary.json"
+    )
+
+
+def test_a_running_run_mid_write_is_not_damaged(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    sleeper = subprocess.Popen(["sleep", "60"], start_new_session=True)
+    try:
+        from rbsl_lab.run_state import process_start_time
+
+        run_dir = make_run(tmp_path, "gcsl", 0, "running", pid=sleeper.pid, pid_start=process_start_time(sleeper.pid))
+        with (run_dir / "metrics.jsonl").open("a") as f:
+            f.write('{"kind": "eval", "cyc')  # a write in progress
+        (row,) = RunScanner(tmp_path).scan()
+        assert (row.state, row.note, row.eval_label) == ("running", None, "cycle 4")
+    finally:
+        sleeper.kill()
+        sleeper.wait()

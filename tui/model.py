@@ -50,6 +50,7 @@ class RunRow:
         cost_limit: The run's constraint limit l (violations per episode), if known.
         starting: The app started its process and the run has not claimed its directory yet.
         started: When the run's current (or last) session started (seconds since the epoch).
+        note: Something wrong that leaves the run usable (a done run whose log is damaged).
     """
 
     key: str
@@ -71,6 +72,7 @@ class RunRow:
     cost_limit: float | None = None
     starting: bool = False
     started: float | None = None
+    note: str | None = None
 
     @property
     def progress(self) -> float:
@@ -98,11 +100,28 @@ def _sig(path: Path) -> tuple[int, int] | None:
     return (st.st_size, st.st_mtime_ns)
 
 
-def latest_evaluation(path: Path, tail_bytes: int = 65536) -> dict[str, Any] | None:
-    """The last ``eval`` or ``final`` line of a ``metrics.jsonl`` (read from its end).
+@dataclass(frozen=True)
+class MetricsTail:
+    """What the end of a ``metrics.jsonl`` says.
+
+    Attributes:
+        latest: The last ``eval`` or ``final`` line (``None`` before the first).
+        torn: The file ends in a line cut short (no newline, does not parse): a write in
+            progress for a running run, a damaged log for any other.
+    """
+
+    latest: dict[str, Any] | None
+    torn: bool = False
+
+
+def read_metrics_tail(path: Path, tail_bytes: int = 65536) -> MetricsTail | None:
+    """The last evaluation of a ``metrics.jsonl`` (read from its end); ``None`` without the file.
+
+    A last line without its newline that does not parse is left out, as ``rbsl_lab.runs``'s
+    ``read_metrics`` leaves it out, and reported as ``torn``.
 
     Raises:
-        ValueError: A line in the part read does not parse.
+        ValueError: Another line in the part read does not parse.
     """
     try:
         size = path.stat().st_size
@@ -110,19 +129,36 @@ def latest_evaluation(path: Path, tail_bytes: int = 65536) -> dict[str, Any] | N
             while True:
                 f.seek(max(0, size - tail_bytes))
                 chunk = f.read().decode()
-                lines = chunk.splitlines()
+                lines = chunk.split("\n")
                 if size > tail_bytes:
                     lines = lines[1:]  # the first one may be cut
+                torn = False
+                if lines and lines[-1].strip():  # the last line has no newline
+                    try:
+                        json.loads(lines[-1])
+                    except ValueError:
+                        torn = True
+                        lines = lines[:-1]
                 for line in reversed(lines):
                     if line.strip():
                         record = json.loads(line)
                         if record.get("kind") in ("eval", "final"):
-                            return dict(record)
+                            return MetricsTail(dict(record), torn)
                 if tail_bytes >= size:
-                    return None
+                    return MetricsTail(None, torn)
                 tail_bytes *= 8
     except FileNotFoundError:
         return None
+
+
+def latest_evaluation(path: Path, tail_bytes: int = 65536) -> dict[str, Any] | None:
+    """The last ``eval`` or ``final`` line of a ``metrics.jsonl`` (read from its end).
+
+    Raises:
+        ValueError: A line in the part read does not parse (a torn last line is left out).
+    """
+    tail = read_metrics_tail(path, tail_bytes)
+    return None if tail is None else tail.latest
 
 
 def format_elapsed(seconds: float | None) -> str:
@@ -143,14 +179,27 @@ class RunScanner:
     def __init__(self, root: Path) -> None:
         self.root = root
         self._config: dict[Path, tuple[tuple[int, int] | None, dict[str, Any] | str]] = {}
-        self._metrics: dict[Path, tuple[tuple[int, int] | None, dict[str, Any] | str | None]] = {}
+        self._metrics: dict[Path, tuple[tuple[int, int] | None, MetricsTail | str | None]] = {}
         self._summary: dict[Path, tuple[tuple[int, int] | None, dict[str, Any] | str | None]] = {}
 
     def run_dirs(self) -> list[Path]:
-        """Every run directory under the root (a folder with a ``config.json`` or ``status.json``)."""
-        found: list[Path] = []
+        """Every run directory under the root (a folder with a ``config.json`` or ``status.json``).
 
-        def walk(folder: Path, depth: int) -> None:
+        Each real directory is scanned once: a symbolic link that leads back inside the root
+        (``sub/up -> ..``) is skipped, since what it points to is scanned as itself; a link to a
+        folder outside the root is followed, unless that folder was reached already.
+        """
+        found: list[Path] = []
+        root_real = os.path.realpath(self.root)
+        seen: set[str] = set()
+
+        def inside_root(real: str) -> bool:
+            return real == root_real or real.startswith(root_real.rstrip(os.sep) + os.sep)
+
+        def walk(folder: Path, real: str, depth: int) -> None:
+            if real in seen:
+                return
+            seen.add(real)
             try:
                 entries = sorted(os.scandir(folder), key=lambda e: e.name)
             except OSError:
@@ -165,26 +214,34 @@ class RunScanner:
                 if e.name.startswith(".") or e.name in _RUN_SUBDIRS:
                     continue
                 try:
-                    if e.is_dir():
-                        walk(Path(e.path), depth + 1)
+                    if not e.is_dir():
+                        continue
+                    if e.is_symlink():
+                        child_real = os.path.realpath(e.path)
+                        if inside_root(child_real):
+                            continue  # scanned under its real path
+                    else:
+                        child_real = os.path.join(real, e.name)
                 except OSError:
                     continue
+                walk(Path(e.path), child_real, depth + 1)
 
-        walk(self.root, 0)
+        walk(self.root, root_real, 0)
         return found
 
-    def _cached_json(self, cache: dict[Path, Any], path: Path, reader: Any = None) -> dict[str, Any] | str | None:
+    def _cached_json(self, cache: dict[Path, Any], path: Path, reader: Any = None) -> Any:
+        """``path`` parsed (``reader``, default JSON: a dict), an error line, or ``None`` if absent."""
         sig = _sig(path)
         hit = cache.get(path)
         if hit is not None and hit[0] == sig:
-            return hit[1]  # type: ignore[no-any-return]
-        value: dict[str, Any] | str | None
+            return hit[1]
+        value: Any
         if sig is None:
             value = None
         else:
             try:
                 value = reader(path) if reader else json.loads(path.read_text())
-                if value is not None and not isinstance(value, dict):
+                if reader is None and value is not None and not isinstance(value, dict):
                     value = f"{path.name}: not a JSON object"
             except (OSError, ValueError, UnicodeDecodeError) as exc:
                 value = f"{path}: unreadable ({type(exc).__name__})"
@@ -202,20 +259,25 @@ class RunScanner:
             return _unreadable(key, run_dir, cfg if isinstance(cfg, str) else st.error or f"{run_dir}: no config.json")
         cfg = cfg or {}
         summary = self._cached_json(self._summary, run_dir / "summary.json")
-        metrics = self._cached_json(self._metrics, run_dir / "metrics.jsonl", latest_evaluation)
+        tail = self._cached_json(self._metrics, run_dir / "metrics.jsonl", read_metrics_tail)
+        metrics = tail.latest if isinstance(tail, MetricsTail) else tail
         state: str = st.state
         error: str | None = st.error
-        if st.state == "unreadable" or isinstance(summary, str) or isinstance(metrics, str):
+        note: str | None = None
+        final = summary.get("final") if isinstance(summary, dict) else None
+        torn = isinstance(tail, MetricsTail) and tail.torn and state != "running"  # running: a write in progress
+        if state == "done" and isinstance(final, dict) and isinstance(metrics, str):
+            # the summary holds the results: a damaged log does not make the run unreadable
+            note = f"{metrics}: the log is damaged; the results shown come from summary.json"
+        elif state == "unreadable" or isinstance(summary, str) or isinstance(metrics, str):
             state = "unreadable"
             error = next(x for x in (st.error, summary, metrics) if isinstance(x, str))
+        elif torn:
+            note = f"{run_dir / 'metrics.jsonl'}: the log is damaged (its last line is cut short)"
         success = cost = None
         label = "-"
-        if isinstance(summary, dict) and isinstance(summary.get("final"), dict):
-            success, cost, label = (
-                summary["final"].get("eval/success"),
-                summary["final"].get("eval/cost_return"),
-                "final",
-            )
+        if isinstance(final, dict):
+            success, cost, label = final.get("eval/success"), final.get("eval/cost_return"), "final"
         elif isinstance(metrics, dict):
             success, cost = metrics.get("eval/success"), metrics.get("eval/cost_return")
             label = "final" if metrics.get("kind") == "final" else f"cycle {metrics.get('cycle')}"
@@ -242,6 +304,7 @@ class RunScanner:
             error=error,
             cost_limit=cfg.get("cost_limit"),
             started=st.started,
+            note=note,
         )
 
     def scan(self) -> list[RunRow]:
