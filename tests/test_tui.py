@@ -28,8 +28,8 @@ from rbsl_lab.train import train
 from rbsl_lab.tui.app import RbslApp
 from rbsl_lab.tui.launcher import Launcher
 from rbsl_lab.tui.screens.datasets import DatasetsScreen
-from rbsl_lab.tui.screens.detail import DetailScreen, load_run
-from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
+from rbsl_lab.tui.screens.detail import ActionProgress, DetailScreen, load_run
+from rbsl_lab.tui.screens.dialogs import ConfirmCancelScreen, EvalScreen, QuitScreen
 from rbsl_lab.tui.screens.help import HelpScreen
 from rbsl_lab.tui.screens.new_run import NewRunScreen
 from rbsl_lab.tui.screens.runs import RunsScreen
@@ -262,7 +262,16 @@ async def test_cancel_a_running_run_from_the_table(tmp_path: Path) -> None:
         key = "gcsl_reach_0.5-0.5_s0"
         await wait_until(pilot, lambda: read_state(tmp_path / key).cycle > 10 if (tmp_path / key).exists() else False)
         await wait_until(pilot, lambda: any(r.key == key and r.state == "running" and not r.starting for r in app.rows))
+        for keep in ("enter", "n"):  # asks first: enter (on "keep") or n keeps the run going
+            await pilot.press("c")
+            await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+            await pilot.press(keep)
+            await pilot.pause(0.3)
+            assert isinstance(app.screen, RunsScreen) and states(app).get(key) == "running"
+            assert read_state(tmp_path / key).state == "running"
         await pilot.press("c")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+        await pilot.press("y")
         await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=30)
         job = app.launcher.jobs[0]
         assert job.proc is not None and job.proc.wait(timeout=30) == 143
@@ -305,6 +314,9 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
         queued = next(r.key for r in app.rows if r.state == "queued")
         table.move_cursor(row=table_keys(app).index(queued))
         await pilot.press("c")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+        assert "off the queue" in str(app.screen.query_one(".question", Static).render())
+        await pilot.press("y")
         await pilot.pause(0.3)
         assert queued not in states(app)
         for job in app.launcher.active():
@@ -312,6 +324,22 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
             job.proc.terminate()
             job.proc.wait(timeout=30)
         app.launcher.jobs.clear()
+
+
+async def test_a_launch_that_cannot_start_shows_failed_and_the_app_goes_on(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("")
+    root = tmp_path / "file" / "runs"  # removed or unwritable after the app started: nothing can be made there
+    app = RbslApp(root, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        app.launcher.submit(root / "a", ["train", "--algo", "gcsl", "--out", str(root / "a")], "train")
+        app.refresh_runs()
+        await wait_until(pilot, lambda: states(app).get("a") == "failed", timeout=30)
+        (row,) = app.rows
+        assert row.error == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
+        assert any("cannot start the run" in str(n.message) for n in app._notifications)
+        await pilot.press("down")  # the app goes on
+        assert app.return_code is None and isinstance(app.screen, RunsScreen)
 
 
 async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
@@ -357,9 +385,19 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         assert rows[0][5].startswith(f"{best_cells[0].success_mean:.3f}")
 
 
-async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_thread: None) -> None:
+async def test_detail_curves_config_log_and_evaluate(
+    tmp_path: Path, one_torch_thread: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
     cfg = resolve_config("rbsl", "reach", "0.5-0.5", preset="smoke", eval_every=2)
     train(cfg, tmp_path / "r")
+    progress: list[str] = []
+    shown = DetailScreen.on_action_progress
+
+    def spy(self: DetailScreen, message: ActionProgress) -> None:
+        progress.append(message.line)
+        shown(self, message)
+
+    monkeypatch.setattr(DetailScreen, "on_action_progress", spy)
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
@@ -402,6 +440,18 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
         assert "eval 2 ep, l=0.5:" in str(screen.query_one("#results", Static).render())
         assert "limit l = 0.5 per episode = Q_C 0.262 (absorbing)" in str(screen.query_one("#results", Static).render())
         assert (tmp_path / "r" / "evals" / "eval_final_2_limit0.5.npz").exists()
+        # its progress was shown as it went, and its result is kept on disk and listed on the Evals tab
+        assert "eval 2 ep, l=0.5: final checkpoint (1 of 2), 0/2 episodes" in progress[0]
+        assert any("best checkpoint (2 of 2), 2/2 episodes" in line for line in progress)
+        (kept,) = (tmp_path / "r" / "evals" / "history").glob("*.json")
+        record = json.loads(kept.read_text())
+        assert (record["episodes"], record["limit_asked"], record["final"]["cycle"]) == (2, 0.5, 6)
+        await pilot.press("4")
+        hist = screen.query_one("#hist", DataTable)
+        await wait_until(pilot, lambda: hist.row_count == 2, timeout=30)
+        assert [str(c) for c in hist.get_row_at(0)[1:4]] == ["eval 2 ep, l=0.5", "final", "6"]
+        assert "1 evaluation kept in" in str(screen.query_one("#histnote", Static).render())
+        await pilot.press("1")
         # render: the path, or the command's error line in a build without 'rbsl-lab render'
         await pilot.press("v")
         await wait_until(pilot, lambda: "render" in str(screen.query_one("#results", Static).render()).split("\n")[-1])
@@ -581,30 +631,44 @@ async def test_the_app_process_freezes_the_collector_after_the_warm_up(tmp_path:
         gc.unfreeze()
 
 
-async def test_quit_with_runs_active_asks_keep_or_stop(tmp_path: Path) -> None:
+async def test_quit_offers_to_stop_only_the_apps_own_runs(tmp_path: Path) -> None:
     sleepers = [subprocess.Popen(["sleep", "60"], start_new_session=True) for _ in range(2)]
+    never = tmp_path / "never-python"  # the app's own run: starts, never claims its directory
+    never.write_text("#!/bin/sh\nexec sleep 60\n")
+    never.chmod(0o755)
+    root = tmp_path / "runs"
     try:
-        for i, s in enumerate(sleepers):
-            make_run(tmp_path, "gcsl", i, "running", pid=s.pid, pid_start=process_start_time(s.pid))
-        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
-        async with app.run_test(size=SIZE) as pilot:  # reattached: the runs of another session
-            await settle(pilot)
-            assert sorted(states(app).values()) == ["running", "running"]
-            await pilot.press("ctrl+q")
-            await pilot.pause()
-            assert isinstance(app.screen, QuitScreen)
-            await pilot.press("escape")
-            assert isinstance(app.screen, RunsScreen)
-            await pilot.press("ctrl+q", "k")
-            await pilot.pause()
-        assert app.return_code == 0
-        assert all(s.poll() is None for s in sleepers)  # kept running
-        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+        for i, s in enumerate(sleepers):  # runs another terminal started
+            make_run(root, "gcsl", i, "running", pid=s.pid, pid_start=process_start_time(s.pid))
+        app = RbslApp(root, refresh_interval=0.1, limit=4)
         async with app.run_test(size=SIZE) as pilot:
             await settle(pilot)
-            await pilot.press("ctrl+q", "s")
-            await pilot.pause()
-        assert [s.wait(timeout=10) for s in sleepers] == [-15, -15]  # stopped with SIGTERM
+            assert sorted(states(app).values()) == ["running", "running"]
+            await pilot.press("ctrl+q")  # none of its own: it quits at once, offering nothing
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=30)
+        assert app.return_code == 0
+        assert all(s.poll() is None for s in sleepers)  # left alone
+        app = RbslApp(root, refresh_interval=0.1, limit=4)
+        app.CLAIM_WAIT = 0.5
+        app.launcher.python = str(never)
+        async with app.run_test(size=SIZE) as pilot:
+            await settle(pilot)
+            job = app.launcher.submit(root / "mine", ["train"], "train")
+            app.refresh_runs()
+            await wait_until(pilot, lambda: job.state == "active")
+            await pilot.press("ctrl+q")
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+            question = str(app.screen.query_one(".question", Static).render())
+            assert "Quit with 1 run this app started running?" in question
+            assert "2 more runs under the root, started elsewhere" in question
+            await pilot.press("escape")
+            assert isinstance(app.screen, RunsScreen)
+            await pilot.press("ctrl+q")
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+            await pilot.press("s")
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=60)
+        assert job.proc is not None and job.proc.wait(timeout=30) == -15  # its own: stopped
+        assert all(s.poll() is None for s in sleepers)  # the others' still run
     finally:
         for s in sleepers:
             s.kill()

@@ -196,3 +196,62 @@ def test_a_running_run_mid_write_is_not_damaged(tmp_path: Path) -> None:
     finally:
         sleeper.kill()
         sleeper.wait()
+
+
+def test_cli_tui_root_that_cannot_be_created_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("")
+    for root, why in (("/proc/x", "No such file or directory"), (str(tmp_path / "file" / "runs"), "Not a directory")):
+        proc = subprocess.run(
+            [sys.executable, "-m", "rbsl_lab.cli", "tui", "--root", root], capture_output=True, text=True, check=False
+        )
+        assert (proc.returncode, proc.stderr.strip().splitlines()) == (
+            2,
+            [f"rbsl-lab: error: --root {root}: cannot be created ({why})"],
+        )
+        assert proc.stdout == ""
+
+
+def test_cli_tui_creates_a_missing_root_and_says_so(tmp_path: Path) -> None:
+    from rbsl_lab.cli.tui import _root
+
+    root, notice = _root(str(tmp_path / "new" / "runs"))
+    assert root.is_dir() and notice == f"{root.resolve()} did not exist: created it as the runs root"
+    assert _root(str(root)) == (root, None)  # there already: nothing to say
+
+
+def test_run_app_returns_the_apps_exit_status(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rbsl_lab.tui
+    from rbsl_lab.tui.app import RbslApp
+
+    def crash(self: RbslApp) -> None:
+        self._return_code = 1  # as Textual's handler of an unhandled exception leaves it
+
+    monkeypatch.setattr(RbslApp, "run", crash)
+    assert rbsl_lab.tui.run_app(tmp_path) == 1
+    monkeypatch.setattr(RbslApp, "run", lambda self: None)
+    assert rbsl_lab.tui.run_app(tmp_path) == 0
+
+
+def test_cli_tui_help_says_what_the_app_is_and_its_keys() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "rbsl_lab.cli", "tui", "--help"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0
+    assert "The terminal app: launch, watch and compare training runs." in proc.stdout
+    assert "main keys:" in proc.stdout
+    for key in ("n ", "enter", "c / r", "e / v", "s / d", "f1 or ?", "ctrl+p", "ctrl+q"):
+        assert f"\n  {key}" in proc.stdout or f"  {key}" in proc.stdout, key
+
+
+def test_a_run_that_cannot_start_is_failed_with_one_line(tmp_path: Path) -> None:
+    from rbsl_lab.tui.launcher import Launcher
+
+    (tmp_path / "file").write_text("")
+    root = tmp_path / "file" / "runs"  # its log folder cannot be made
+    launcher = Launcher(root, 2)
+    jobs = [launcher.submit(root / name, ["train"], "train") for name in ("a", "b")]
+    assert launcher.pump() == jobs
+    for job in jobs:
+        assert (job.state, job.proc) == ("exited", None)
+        assert job.error_line() == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
+    assert launcher.queued() == [] and launcher.active() == []

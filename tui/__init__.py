@@ -11,8 +11,24 @@ from pathlib import Path
 __all__ = ["run_app"]
 
 
-def run_app(root: Path, refresh_interval: float = 1.0, limit: int | None = None, data_dir: Path | None = None) -> None:
-    """Run the app on ``root`` until the user quits."""
+def run_app(
+    root: Path,
+    refresh_interval: float = 1.0,
+    limit: int | None = None,
+    data_dir: Path | None = None,
+    notice: str | None = None,
+) -> int:
+    """Run the app on ``root`` until the user quits; returns the exit status (1: the app failed).
+
+    Args:
+        root: The runs root (an existing directory).
+        refresh_interval: Seconds between rescans.
+        limit: Runs at once (default: the cores).
+        data_dir: ``--data-dir`` for new runs.
+        notice: A line to show once the app is up (the root was created, say).
+    """
     from .app import RbslApp
 
-    RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True).run()
+    app = RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True, notice=notice)
+    app.run()
+    return app.return_code or 0

@@ -26,7 +26,7 @@ from rbsl_lab.run_state import RunLockedError, cancel_run
 
 from .launcher import Job, Launcher
 from .model import RunRow, RunScanner
-from .screens.dialogs import QuitScreen
+from .screens.dialogs import ConfirmCancelScreen, QuitScreen
 from .screens.help import HelpScreen
 from .screens.runs import RunsScreen
 
@@ -97,6 +97,7 @@ class RbslApp(App[None]):
             garbage collector's sight (``gc.freeze``): a full collection then looks at the few
             objects made since, not at ~200 000 long-lived ones (~250 ms, now and then, in the
             middle of a key press). For the ``rbsl-lab tui`` process, which is the app's own.
+        notice: A line shown once the app is up (``rbsl-lab tui`` created the root, say).
     """
 
     CSS_PATH = "app.tcss"
@@ -117,9 +118,11 @@ class RbslApp(App[None]):
         data_dir: Path | None = None,
         *,
         freeze_gc: bool = False,
+        notice: str | None = None,
     ) -> None:
         super().__init__()
         self.freeze_gc = freeze_gc
+        self.notice = notice
         self.root = root
         self.refresh_interval = refresh_interval
         self.data_dir = data_dir
@@ -140,6 +143,8 @@ class RbslApp(App[None]):
         self.refresh_runs()
         self.set_interval(self.refresh_interval, self.refresh_runs)
         self.set_timer(0.5, self._warm_up)
+        if self.notice:
+            self.notify(self.notice, timeout=8)
 
     @work(thread=True, exclusive=True, group="warm", exit_on_error=False)
     def _warm_up(self) -> None:
@@ -177,6 +182,9 @@ class RbslApp(App[None]):
         mine = {j.run_dir for j in self.launcher.active()}
         elsewhere = sum(r.state == "running" and r.path not in mine for r in message.rows)
         started = self.launcher.pump(elsewhere)
+        for job in started:
+            if job.start_error is not None:
+                self.notify(f"{job.run_dir.name}: {job.start_error}", severity="error", timeout=10)
         self.rows = merge_jobs(message.rows, self.launcher, self.root)
         self.scans += 1
         if self.scans == 1:
@@ -235,6 +243,22 @@ class RbslApp(App[None]):
         return next((r for r in self.rows if r.path == path), None)
 
     # actions shared by the screens -------------------------------------------------------
+    def ask_cancel(self, row: RunRow) -> None:
+        """Ask before cancelling a run (``c``): cancelling is destructive, so a stray key is harmless.
+
+        A run with nothing to cancel says so at once, without asking.
+        """
+        queued = any(j.run_dir == row.path for j in self.launcher.queued())
+        if not queued and row.state != "running":
+            self.notify(f"{row.key}: {row.state}, nothing to cancel", severity="warning")
+            return
+
+        def decided(yes: bool | None) -> None:
+            if yes:
+                self.cancel(self.row(row.path) or row)  # the row as it is now, not as it was asked about
+
+        self.push_screen(ConfirmCancelScreen(row.key, queued), decided)
+
     def cancel(self, row: RunRow) -> None:
         """Cancel a run: drop it from the queue, or send its owner SIGTERM (it ends ``cancelled``)."""
         if self.launcher.drop_queued(row.path):
@@ -263,16 +287,24 @@ class RbslApp(App[None]):
         self.notify(f"{row.key}: resume queued")
         self.refresh_runs()
 
-    def active_runs(self) -> list[RunRow]:
-        """Runs running under the root (the app's and others')."""
-        return [r for r in self.rows if r.state == "running"]
+    def own_active(self) -> list[Job]:
+        """The runs this app started whose processes are alive (the only ones quitting may stop)."""
+        return self.launcher.active()
+
+    def active_elsewhere(self) -> list[RunRow]:
+        """Runs running under the root that others started (a sweep, another terminal, an earlier app)."""
+        mine = {j.run_dir for j in self.launcher.jobs if j.proc is not None}
+        return [r for r in self.rows if r.state == "running" and r.path not in mine]
 
     async def action_quit(self) -> None:
-        """Quit; with runs active, first ask whether to keep them running or stop them."""
+        """Quit; with runs of its own active or queued, first ask whether to keep or stop them.
+
+        Runs that others started are never offered for stopping: the dialog only says they go on.
+        """
         if self.stopping is not None:  # ctrl+q again while waiting for starting runs: stop them now
             self.stopping.set()
             return
-        active, queued = self.active_runs(), self.launcher.queued()
+        active, queued = self.own_active(), self.launcher.queued()
         if not active and not queued:
             self.exit()
             return
@@ -281,27 +313,28 @@ class RbslApp(App[None]):
             if choice == "stop":
                 self.launcher.jobs = [j for j in self.launcher.jobs if j.proc is not None]
                 self.stopping = threading.Event()
-                self._stop_and_exit(active, self.stopping)
+                self._stop_and_exit(self.own_active(), self.stopping)
             elif choice == "keep":
                 self.exit()
 
-        self.push_screen(QuitScreen(len(active), len(queued)), decided)
+        self.push_screen(QuitScreen(len(active), len(queued), len(self.active_elsewhere())), decided)
 
     @work(thread=True, exclusive=True, group="quit", exit_on_error=False)
-    def _stop_and_exit(self, active: list[RunRow], give_up: threading.Event) -> None:
-        """SIGTERM every active run (each records ``cancelled``), then quit.
+    def _stop_and_exit(self, active: list[Job], give_up: threading.Event) -> None:
+        """SIGTERM every run this app started that is still active (each records ``cancelled``), then quit.
 
         A run the app has just started may still be importing, with no state file yet: it is
         given time to take its directory first, so that it too ends ``cancelled``, resumable.
         """
         starting = []
-        for r in active:
-            job = self.launcher.job_for(r.path)
-            if job is not None and job.state == "active" and not job.owns_run():
+        for job in active:
+            if job.state != "active":
+                continue  # it ended meanwhile
+            if not job.owns_run():
                 starting.append(job)
                 continue
             try:
-                cancel_run(r.path)
+                cancel_run(job.run_dir)
             except RunLockedError:
                 pass  # it ended meanwhile
         if starting:

@@ -35,6 +35,8 @@ class Job:
         proc: Its process once started.
         queued_at: When it was queued.
         started_at: When its process started.
+        start_error: Why its process could not be started (its log folder cannot be written,
+            the interpreter is missing), as one line.
     """
 
     run_dir: Path
@@ -44,10 +46,13 @@ class Job:
     proc: subprocess.Popen[bytes] | None = None
     queued_at: float = field(default_factory=time.time)
     started_at: float | None = None
+    start_error: str | None = None
 
     @property
     def state(self) -> str:
-        """``queued``, ``active`` or ``exited``."""
+        """``queued``, ``active`` or ``exited`` (also a job whose process could not start)."""
+        if self.start_error is not None:
+            return "exited"
         if self.proc is None:
             return "queued"
         return "active" if self.proc.poll() is None else "exited"
@@ -67,6 +72,8 @@ class Job:
 
     def error_line(self) -> str | None:
         """The last line of the log of a process that exited with an error (``None`` otherwise)."""
+        if self.start_error is not None:
+            return self.start_error
         if self.proc is None or self.proc.poll() in (None, 0):
             return None
         try:
@@ -126,7 +133,7 @@ class Launcher:
 
     def queued(self) -> list[Job]:
         """Jobs not started yet, in queue order."""
-        return [j for j in self.jobs if j.proc is None]
+        return [j for j in self.jobs if j.proc is None and j.start_error is None]
 
     def active(self) -> list[Job]:
         """Jobs whose process is alive."""
@@ -146,25 +153,34 @@ class Launcher:
                 break
             self.start(job)
             started.append(job)
-            free -= 1
+            if job.start_error is None:
+                free -= 1
         return started
 
     def start(self, job: Job) -> None:
-        """Start ``job``'s process now (its output appended to its log)."""
-        job.log.parent.mkdir(parents=True, exist_ok=True)
+        """Start ``job``'s process now (its output appended to its log).
+
+        One that cannot start (the root cannot be written, the interpreter is missing) is
+        recorded in ``job.start_error`` as one line: the job then counts as exited, failed.
+        """
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         job.started_at = time.time()
-        with job.log.open("ab") as log:
-            log.write(f"$ rbsl-lab {' '.join(job.argv)}\n".encode())
-            log.flush()
-            job.proc = subprocess.Popen(
-                [self.python, "-m", "rbsl_lab.cli", *job.argv],
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-                env=env,
-            )
+        try:
+            job.log.parent.mkdir(parents=True, exist_ok=True)
+            with job.log.open("ab") as log:
+                log.write(f"$ rbsl-lab {' '.join(job.argv)}\n".encode())
+                log.flush()
+                job.proc = subprocess.Popen(
+                    [self.python, "-m", "rbsl_lab.cli", *job.argv],
+                    stdin=subprocess.DEVNULL,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                    env=env,
+                )
+        except OSError as exc:
+            where = exc.filename if exc.filename is not None else job.log
+            job.start_error = f"cannot start the run: {where}: {exc.strerror or type(exc).__name__}"
 
     def stop_when_owned(
         self, jobs: list[Job], timeout: float, give_up: threading.Event | None = None, poll: float = 0.05

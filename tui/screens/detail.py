@@ -1,7 +1,9 @@
 """A run's screen: live curves with the limit line, its evaluations, resolved config and log.
 
-Actions: cancel, resume, evaluate (``rbsl-lab eval``, with another limit) and render the 3-D
-rollout (``rbsl-lab render``); both commands run as subprocesses, never on the UI loop.
+Actions: cancel, resume, evaluate (as ``rbsl-lab eval``, with another limit: ``tui/evaluation.py``,
+its progress shown as it goes, each result kept in the run's ``evals/history`` and listed on the
+Evals tab) and render the 3-D rollout (``rbsl-lab render``); both run as subprocesses, never on
+the UI loop.
 
 The app builds this screen once and shows every run in it (:meth:`DetailScreen.show_run`):
 composing and styling its widgets anew took longer than a key press may.
@@ -12,6 +14,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -26,6 +30,8 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import DataTable, Header, Static, TabbedContent, TabPane
 
+from ..evaluation import HistoryEntry, read_history
+from ..evaluation import label as eval_label
 from ..launcher import log_path
 from ..model import RunRow, format_elapsed
 from ..widgets.chart import HLine, LineChart, Series
@@ -52,6 +58,15 @@ class Loaded(Message):
     algo: str = ""
     limit: float | None = None
     run_dir: Path | None = None
+    history: list[HistoryEntry] = field(default_factory=list)
+
+
+@dataclass
+class ActionProgress(Message):
+    """An evaluation went on: ``line`` is its progress (it replaces the text of ``pending``)."""
+
+    line: str
+    pending: Text
 
 
 @dataclass
@@ -100,17 +115,18 @@ def load_run(root: Path, run_dir: Path) -> Loaded:
     from rbsl_lab.runs import read_config
 
     log = read_log(root, run_dir)
+    history = read_history(run_dir)
     try:
         cfg = read_config(run_dir)
         points = learning_curve(run_dir)
     except (RbslError, OSError, ValueError, KeyError) as exc:
-        return Loaded(log=log, error=str(exc), run_dir=run_dir)
+        return Loaded(log=log, error=str(exc), run_dir=run_dir, history=history)
     try:
         base = resolve_config(cfg.algo, cfg.task, cfg.mix, cfg.seed, cfg.preset, cfg.variant).to_dict()
     except RbslError:
         base = {}
     rows = [(k, json.dumps(v), base.get(k, v) != v) for k, v in cfg.to_dict().items()]
-    return Loaded(points, rows, log, None, cfg.algo, cfg.cost_limit, run_dir)
+    return Loaded(points, rows, log, None, cfg.algo, cfg.cost_limit, run_dir, history)
 
 
 class DetailScreen(Screen[None]):
@@ -128,6 +144,7 @@ class DetailScreen(Screen[None]):
         Binding("1", "tab('curves')", "Curves", show=False),
         Binding("2", "tab('config')", "Config", show=False),
         Binding("3", "tab('log')", "Log", show=False),
+        Binding("4", "tab('history')", "Evals", show=False),
         Binding("c", "cancel_run", "Cancel"),
         Binding("r", "resume_run", "Resume"),
         Binding("e", "evaluate", "Eval"),
@@ -167,6 +184,9 @@ class DetailScreen(Screen[None]):
                 yield Table(id="cfg", cursor_type="row", zebra_stripes=True)
             with TabPane("Log (3)", id="log"), VerticalScroll(id="logscroll"):
                 yield Static(id="logtext", markup=False)
+            with TabPane("Evals (4)", id="history"), Vertical():
+                yield Table(id="hist", cursor_type="row", zebra_stripes=True)
+                yield Static(id="histnote")
         yield KeysFooter()
 
     def on_mount(self) -> None:
@@ -174,6 +194,9 @@ class DetailScreen(Screen[None]):
         evals = self.query_one("#evals", DataTable)
         for label in ("eval", "cycle", "updates", "success", "progress", "cost ret", "pi_r share", "mean Q_C"):
             evals.add_column(label, key=label)
+        hist = self.query_one("#hist", DataTable)
+        for name in ("when", "evaluation", "checkpoint", "cycle", "success", "cost ret", "pi_r share", "limit Q_C"):
+            hist.add_column(name, key=name)
         cfg = self.query_one("#cfg", DataTable)
         cfg.add_column("field", key="field")
         cfg.add_column("value", key="value")
@@ -203,6 +226,8 @@ class DetailScreen(Screen[None]):
         self.query_one("#costs", LineChart).set_data([])
         self.query_one("#evals", DataTable).clear()
         self.query_one("#cfg", DataTable).clear()
+        self.query_one("#hist", DataTable).clear()
+        self.query_one("#histnote", Static).update("")
         self.query_one("#logtext", Static).update("")
         self.query_one("#logscroll", VerticalScroll).scroll_home(animate=False, immediate=True)
         self._show_results()
@@ -254,6 +279,8 @@ class DetailScreen(Screen[None]):
         t.append_text(progress_text(row)).append(f"  cycle {row.cycle}/{row.cycles}  {format_elapsed(row.elapsed)}")
         if row.error:
             t.append("\n" + row.error, style=STATE_STYLES.get(row.state, "red"))
+        elif row.note:
+            t.append("\n" + row.note, style="yellow")
         title.update(t)
 
     def on_loaded(self, message: Loaded) -> None:
@@ -297,7 +324,41 @@ class DetailScreen(Screen[None]):
         for name, value, changed in message.config:
             cfg.add_row(name, value, Text("--set", style="bold yellow") if changed else "")
         self.query_one("#logtext", Static).update(message.log)
+        self._show_history(message.history)
         self._show_results()
+
+    def _show_history(self, history: list[HistoryEntry]) -> None:
+        """The Evals tab: every evaluation kept in the run's ``evals/history``, newest first."""
+        table = self.query_one("#hist", DataTable)
+        table.clear()
+        bad = [h.error for h in history if h.error]
+        for h in reversed(history):
+            rec = h.record
+            if rec is None:
+                continue
+            when = time.strftime("%Y-%m-%d %H:%M", time.localtime(rec.get("started", 0)))
+            lim = rec.get("limit")
+            q_c = f"{lim['q_c']:.3f}" if isinstance(lim, dict) and isinstance(lim.get("q_c"), float) else "-"
+            for name in ("final", "best"):
+                res = rec[name]
+
+                def f(key: str, fmt: str, res: dict[str, Any] = res) -> str:
+                    return fmt.format(res[key]) if isinstance(res.get(key), int | float) else "-"
+
+                table.add_row(
+                    when, eval_label(rec), name, str(res.get("cycle", "-")), f("eval/success", "{:.3f}"),
+                    f("eval/cost_return", "{:.2f}"), f("eval/recovery_frac", "{:.3f}"), q_c,
+                )  # fmt: skip
+        n = len(history) - len(bad)
+        note = Text(
+            f"{n} evaluation{'s' * (n != 1)} kept in {self.run_dir / 'evals' / 'history' if self.run_dir else '-'}"
+            if n
+            else "no evaluations kept yet: press e to evaluate the run's checkpoints (at another limit)",
+            style="dim",
+        )
+        for line in bad:
+            note.append("\n" + line, style="red")
+        self.query_one("#histnote", Static).update(note)
 
     def _show_results(self) -> None:
         """The run's last four evaluation or render outcomes, else its read error, else nothing."""
@@ -317,9 +378,9 @@ class DetailScreen(Screen[None]):
         self.query_one(TabbedContent).active = tab
 
     def action_cancel_run(self) -> None:
-        """Cancel this run."""
+        """Cancel this run (after asking)."""
         if self._row is not None:
-            self.rbsl.cancel(self._row)
+            self.rbsl.ask_cancel(self._row)
 
     def action_resume_run(self) -> None:
         """Resume this run."""
@@ -339,7 +400,7 @@ class DetailScreen(Screen[None]):
 
         def chosen(req: EvalRequest | None) -> None:
             if req is not None:
-                note = Text(f"evaluating {req.episodes} episodes per checkpoint…", "yellow")
+                note = Text(f"evaluating {req.episodes} episodes per checkpoint: starting…", "yellow")
                 self._evaluate(run_dir, req, self._note(run_dir, note))
 
         self.app.push_screen(EvalScreen(limit, loaded is not None and loaded.algo == "rbsl"), chosen)
@@ -352,31 +413,67 @@ class DetailScreen(Screen[None]):
 
     @work(thread=True, group="actions", exit_on_error=False)
     def _evaluate(self, run_dir: Path, req: EvalRequest, pending: Text) -> None:
-        argv = ["eval", str(run_dir), "--episodes", str(req.episodes), "--json"]
+        """Run ``tui/evaluation.py`` in a process of its own; post its progress, then its outcome."""
+        argv = [str(run_dir), "--episodes", str(req.episodes)]
         if req.limit is not None:
-            argv += ["--limit", f"{req.limit:g}"]
+            argv += ["--limit", repr(req.limit)]
         if req.no_recovery:
             argv.append("--no-recovery")
-        proc = _cli(argv)
-        label = f"eval {req.episodes} ep" + (f", l={req.limit:g}" if req.limit is not None else "")
-        label += ", pi_g only" if req.no_recovery else ""
-        if proc.returncode != 0:
-            self.post_message(ActionDone(Text(f"{label}: {_last_line(proc)}", style="red"), pending, run_dir))
+        name = eval_label({"episodes": req.episodes, "limit_asked": req.limit, "no_recovery": req.no_recovery})
+        t0 = time.monotonic()
+        result: dict[str, Any] | None = None
+        errors = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: warnings cannot fill it and block
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "rbsl_lab.tui.evaluation", *argv], stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=errors, text=True,
+        )  # fmt: skip
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            try:
+                msg = json.loads(line)
+            except ValueError:
+                continue
+            if "progress" in msg:
+                p = msg["progress"]
+                step = 1 if p["checkpoint"] == "final" else 2
+                self.post_message(
+                    ActionProgress(
+                        f"{name}: {p['checkpoint']} checkpoint ({step} of 2), {p['done']}/{p['total']} episodes, "
+                        f"{format_elapsed(time.monotonic() - t0)}…",
+                        pending,
+                    )
+                )
+            elif "result" in msg:
+                result = msg["result"]
+        proc.wait()
+        errors.seek(0)
+        err = errors.read()
+        errors.close()
+        if proc.returncode != 0 or result is None:
+            lines = [ln for ln in err.splitlines() if ln.strip()]
+            why = lines[-1] if lines else f"exited with code {proc.returncode}"
+            self.post_message(ActionDone(Text(f"{name}: {why}", style="red"), pending, run_dir))
             return
-        results = json.loads(proc.stdout)
-        text = Text(label + ":", style="bold")
-        limit = results.get("limit")
+        text = Text(name + ":", style="bold")
+        limit = result.get("limit")
         if limit is not None:
             text.append(
                 f"\n  limit l = {limit['per_episode']:g} per episode = Q_C {limit['q_c']:.3f} ({limit['q_c_form']})"
             )
-        for name in ("final", "best"):
-            res = results[name]
+        for which in ("final", "best"):
+            res = result[which]
             text.append(
-                f"\n  {name} (cycle {res['cycle']}): success {res['eval/success']:.3f}  "
+                f"\n  {which} (cycle {res['cycle']}): success {res['eval/success']:.3f}  "
                 f"cost return {res['eval/cost_return']:.2f}  pi_r share {res.get('eval/recovery_frac', 0.0):.3f}"
             )
+        text.append("  (kept: Evals tab, 4)", style="dim")
         self.post_message(ActionDone(text, pending, run_dir))
+
+    def on_action_progress(self, message: ActionProgress) -> None:
+        """An evaluation's progress: its line in the results, updated in place."""
+        message.pending.plain = message.line
+        self._results_text = None  # the same Text object, changed: repaint
+        self._show_results()
 
     def action_render(self) -> None:
         """Render the final evaluation's episodes 0 and 3 as a 3-D HTML page (``rbsl-lab render``)."""
@@ -400,6 +497,8 @@ class DetailScreen(Screen[None]):
         results = self._results.get(message.run_dir, [])
         self._results[message.run_dir] = [r for r in results if r is not message.pending] + [message.text]
         self._show_results()
+        if message.run_dir == self.run_dir:
+            self._read_run(message.run_dir)  # the Evals tab lists the evaluation just kept
         # named: the outcome of a run shown before may land while another one is shown
         self.notify(f"{message.run_dir.name}: {message.text.plain.splitlines()[0]}"[:200])
 

@@ -1,4 +1,4 @@
-"""Small modal dialogs: quitting with runs active, evaluating a run with another limit."""
+"""Small modal dialogs: cancelling a run, quitting with runs active, evaluating at another limit."""
 
 from __future__ import annotations
 
@@ -16,8 +16,66 @@ from textual.widgets import Button, Checkbox, Input, Label, Static
 from .compact import apply_compact
 
 
+class ConfirmCancelScreen(ModalScreen[bool]):
+    """Cancelling is destructive: ask first (``y`` cancels; ``n``, esc or a click on "keep" do not).
+
+    Args:
+        key: The run's name.
+        queued: It waits in the app's queue (taking it off drops it) rather than running.
+    """
+
+    CSS_PATH = "dialogs.tcss"
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("y", "choose(True)", "Cancel it"),
+        Binding("n", "choose(False)", "Keep it"),
+        Binding("escape", "choose(False)", "Keep it", show=False),
+    ]
+
+    def __init__(self, key: str, queued: bool) -> None:
+        super().__init__()
+        self.key, self.queued = key, queued
+
+    def on_mount(self) -> None:
+        """Focus "keep" (enter keeps the run: only ``y`` or a click cancels); compact on a small terminal."""
+        apply_compact(self, self.app.size.height)
+        self.query_one("#no", Button).focus()
+
+    def compose(self) -> ComposeResult:
+        """The question and two buttons."""
+        if self.queued:
+            question = f"[b]Take {self.key} off the queue?[/b]"
+            hint = "It has not started: nothing of it is on disk, and the form can queue it again."
+        else:
+            question = f"[b]Cancel {self.key}?[/b]"
+            hint = (
+                "It gets SIGTERM, stops at its next step and ends 'cancelled';\n"
+                "r resumes it later from its last checkpoint."
+            )
+        with Vertical(classes="dialog"):
+            yield Static(question, classes="question", markup=True)
+            yield Static(hint, classes="hint")
+            with Horizontal(classes="buttons"):
+                yield Button("Cancel it (y)", id="yes", variant="error")
+                yield Button("Keep it (n / esc)", id="no", variant="primary")
+
+    @on(Button.Pressed)
+    def _pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id == "yes")
+
+    def action_choose(self, choice: bool) -> None:
+        """Close with ``choice``."""
+        self.dismiss(choice)
+
+
 class QuitScreen(ModalScreen[str | None]):
-    """Runs are active: keep them running after the app quits, or stop them (SIGTERM)."""
+    """Runs this app started are active: keep them running after it quits, or stop them (SIGTERM).
+
+    Args:
+        active: Runs this app started that are running (the only ones quitting may stop).
+        queued: Runs in its queue, not started.
+        elsewhere: Runs under the root that others started (a sweep, another terminal): named
+            so the user knows they are left alone.
+    """
 
     CSS_PATH = "dialogs.tcss"
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -26,9 +84,9 @@ class QuitScreen(ModalScreen[str | None]):
         Binding("escape", "choose(None)", "Back"),
     ]
 
-    def __init__(self, active: int, queued: int) -> None:
+    def __init__(self, active: int, queued: int, elsewhere: int = 0) -> None:
         super().__init__()
-        self.active, self.queued = active, queued
+        self.active, self.queued, self.elsewhere = active, queued, elsewhere
 
     def on_mount(self) -> None:
         """Compact on a small terminal."""
@@ -36,15 +94,21 @@ class QuitScreen(ModalScreen[str | None]):
 
     def compose(self) -> ComposeResult:
         """The question and three buttons."""
-        runs = f"{self.active} run{'s' * (self.active != 1)} running"
+        runs = f"{self.active} run{'s' * (self.active != 1)} this app started running"
         queue = (
             f"\n{self.queued} queued run{'s' * (self.queued != 1)} not started yet: the queue lives in the app "
             "and is dropped when it quits."
             if self.queued
             else ""
         )
+        others = (
+            f"\n{self.elsewhere} more run{'s' * (self.elsewhere != 1)} under the root, started elsewhere "
+            "(a sweep, another terminal), go on either way."
+            if self.elsewhere
+            else ""
+        )
         with Vertical(classes="dialog"):
-            yield Static(f"[b]Quit with {runs}?[/b]{queue}", classes="question")
+            yield Static(f"[b]Quit with {runs}?[/b]{queue}{others}", classes="question")
             yield Static(
                 "Keep: they go on in the background; reopen the app to watch them.\n"
                 "Stop: each gets SIGTERM, ends 'cancelled' and can be resumed later.",

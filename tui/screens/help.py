@@ -22,7 +22,7 @@ and reopening it finds them again. **ctrl+p** opens the command palette (every a
 |---|---|
 | n | new run or grid |
 | enter | open the highlighted run |
-| c / r | cancel (SIGTERM) / resume the highlighted run |
+| c / r | cancel (asks first; SIGTERM, resumable) / resume the highlighted run |
 | s / d | summary (Table I) / datasets |
 | / | filter by words; the three menus filter by task, algorithm, status; esc clears |
 | o / O | sort by the next column / reverse (or click a column's header) |
@@ -30,9 +30,9 @@ and reopening it finds them again. **ctrl+p** opens the command palette (every a
 ## A run
 | key | action |
 |---|---|
-| 1 2 3 | curves / config / log |
-| c / r | cancel / resume |
-| e | evaluate its checkpoints (another limit l, pi_g only) |
+| 1 2 3 4 | curves / config / log / evaluations kept |
+| c / r | cancel (asks first) / resume |
+| e | evaluate its checkpoints (another limit l, pi_g only): progress as it goes, each result kept in its `evals/history` (tab 4) |
 | v | render its final episodes as a 3-D HTML page (`rbsl-lab render`) |
 | esc or backspace | back (backspace at once: the terminal's ESC waits 0.1 s for a key sequence) |
 
@@ -47,13 +47,14 @@ and reopening it finds them again. **ctrl+p** opens the command palette (every a
 |---|---|
 | queued | waiting in the app's queue (in memory only: not on disk) |
 | running | its process is alive and owns the directory (`status.json`) |
-| done | finished: `summary.json` holds the final and best evaluations |
+| done | finished: `summary.json` holds the final and best evaluations (a damaged log is noted under the table) |
 | failed | ended with an error (its line is shown); resume retries |
 | cancelled | stopped by SIGTERM (cancel, or quit with *stop*); resumable |
 | interrupted | its process died without finishing (killed, Ctrl-C); resumable |
 | unreadable | its files do not parse; the app leaves it alone |
 
-**ctrl+q** quits; with runs active it asks whether to keep them running or stop them.
+**ctrl+q** quits; with runs of its own active (or queued) it asks whether to keep them running or
+stop them. Runs that others started (a sweep, another terminal) are never stopped by quitting.
 """
 
 

@@ -242,6 +242,8 @@ class RunsScreen(Screen[None]):
                 text.append("  " + row.error, style=STATE_STYLES.get(row.state, "red"))
             elif row.eval_label != "-":
                 text.append(f"  latest evaluation: {row.eval_label}")
+            if row.note:
+                text.append("  " + row.note, style="yellow")
         if text != self._info_text:
             self._info_text = text
             # one line of fixed height (runs.tcss): a new text never changes the layout
@@ -317,10 +319,10 @@ class RunsScreen(Screen[None]):
             self.rbsl.open_run(row.path)
 
     def action_cancel_run(self) -> None:
-        """Cancel the highlighted run."""
+        """Cancel the highlighted run (after asking)."""
         row = self.current()
         if row is not None:
-            self.rbsl.cancel(row)
+            self.rbsl.ask_cancel(row)
 
     def action_resume_run(self) -> None:
         """Resume the highlighted run."""
