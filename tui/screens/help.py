@@ -32,7 +32,7 @@ and reopening it finds them again. **ctrl+p** opens the command palette (every a
 |---|---|
 | 1 2 3 4 | curves / config / log / evaluations kept |
 | c / r | cancel (asks first) / resume |
-| e | evaluate its checkpoints (another limit l, pi_g only): progress as it goes, each result kept in its `evals/history` (tab 4) |
+| e | evaluate its checkpoints (another limit l, pi_g only); each result is kept (tab 4) |
 | v | render its final episodes as a 3-D HTML page (`rbsl-lab render`) |
 | esc or backspace | back (backspace at once: the terminal's ESC waits 0.1 s for a key sequence) |
 
