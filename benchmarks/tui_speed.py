@@ -6,6 +6,8 @@ real Linux driver, as a user runs it; no Pilot, no headless mode) and measures:
 
 - **startup**: from spawning the process to the terminal receiving the counts line
   ``200 runs: ...`` (painted in the same frame as the full table), median of 3;
+- **first views**: in a fresh app each time (median of 3), ``f1`` pressed as soon as the table
+  shows, to the help's keys painted; then ``enter`` to the run screen and ``3`` to its log;
 - **key press**: from writing the key's bytes to the terminal until the terminal has received
   every piece of screen text the key changes (the *frame carrying the change*, e.g. for a cursor
   move both the newly highlighted row and the info line naming its run; for a filter letter the
@@ -226,6 +228,26 @@ def startup_seconds(root: Path) -> float:
         term.close()
 
 
+def first_views(root: Path) -> tuple[float, float, float]:
+    """A fresh app's first help and first log view, each key pressed as soon as the table shows.
+
+    Returns:
+        Seconds from ``f1`` to the help's keys painted (the warm-up import may still run then),
+        from ``enter`` to the run's title, and from ``3`` (pressed once the title shows) to its
+        log painted.
+    """
+    term = Terminal(app_argv(root))
+    try:
+        term.wait_for([f"{N_RUNS} runs: ".encode()], term.spawned, timeout=60)
+        (help_s,), _ = term.press("\x1bOP", [b"cancel (asks first"])  # f1
+        term.press("escape", [f"{N_RUNS} runs: ".encode()])
+        (open_s,), _ = term.press("enter", [b"Curves (1)"])
+        (log_s,), _ = term.press("3", [b"no process log"])
+        return help_s, open_s, log_s
+    finally:
+        term.close()
+
+
 def cell(text: str) -> bytes:
     """A table cell's text as painted (padded by a space each side)."""
     return f" {text} ".encode()
@@ -341,6 +363,10 @@ def main() -> None:
         print(f"{N_RUNS} run directories, a {SIZE[0]}x{SIZE[1]} pseudo-terminal, the real driver:")
         print(f"startup, process spawn to the full table painted: median {statistics.median(startups):.2f} s"
               f"  (runs: {', '.join(f'{s:.2f}' for s in startups)})  target < 2 s")  # fmt: skip
+        views = [first_views(root) for _ in range(3)]
+        for i, name in enumerate(("first help (f1 at once)", "first run opened (enter)", "first log view (3)")):
+            values = [v[i] for v in views]
+            print(f"{name}: median {statistics.median(values):.2f} s  (runs: {', '.join(f'{v:.2f}' for v in values)})")
         lat = key_latencies(root)
         bare = bare_latencies()
     bare_ms = statistics.median(v[0] for v in bare["bare DataTable: cursor"]) * 1000
