@@ -185,11 +185,10 @@ def read_state(run_dir: Path, now: float | None = None) -> RunState:
         # recording ``done``; the run is complete (``train --resume`` refuses it as such)
         state = "done"
     started, beat = record.get("started"), record.get("heartbeat")
-    cycles = int(record.get("cycles") or 0)
     return RunState(
         state=state,
-        cycle=cycles if state == "done" else int(record.get("cycle") or 0),
-        cycles=cycles,
+        cycle=int(record.get("cycle") or 0),
+        cycles=int(record.get("cycles") or 0),
         pid=record.get("pid") if isinstance(record.get("pid"), int) else None,
         error=None if state == "done" else record.get("error"),
         started=started if isinstance(started, int | float) else None,

@@ -156,9 +156,9 @@ def test_a_run_with_a_summary_is_done_even_if_its_owner_died_before_saying_so(tm
     for state in ("running", "cancelled", "interrupted"):  # a dead pid: the owner died after the summary
         (run_dir / "status.json").write_text(json.dumps({**status, "state": state, "cycle": 3, "ended": None}))
         st = read_state(run_dir)
-        assert (st.state, st.error, st.cycle) == ("done", None, st.cycles)
+        assert (st.state, st.error) == ("done", None)
         (row,) = RunScanner(tmp_path).scan()
-        assert (row.state, row.progress, row.note) == ("done", 1.0, None)
+        assert (row.state, row.progress, row.cycle, row.note) == ("done", 1.0, row.cycles, None)
     (run_dir / "summary.json").unlink()
     assert read_state(run_dir).state == "interrupted"
 
@@ -172,13 +172,11 @@ def test_a_done_run_with_a_damaged_log_shows_done_and_says_so(tmp_path: Path) ->
     metrics.write_bytes(whole[:-25])  # the last line cut short, as by a kill or a full disk
     (row,) = RunScanner(tmp_path).scan()
     assert (row.state, row.success, row.eval_label) == ("done", 0.85, "final")
-    assert row.note == f"{metrics}: the log is damaged (its last line is cut short)"
+    assert row.note == "log damaged: the last line of metrics.jsonl is cut short"
     metrics.write_bytes(whole + b"{not json\n")  # a whole line that does not parse: the summary still holds the results
     (row,) = RunScanner(tmp_path).scan()
     assert (row.state, row.success) == ("done", 0.85)
-    assert row.note == (
-        f"{metrics}: unreadable (JSONDecodeError): the log is damaged; the results shown come from summary.json"
-    )
+    assert row.note == "log damaged: metrics.jsonl unreadable (JSONDecodeError); the results come from summary.json"
 
 
 def test_a_running_run_mid_write_is_not_damaged(tmp_path: Path) -> None:

@@ -268,12 +268,12 @@ class RunScanner:
         torn = isinstance(tail, MetricsTail) and tail.torn and state != "running"  # running: a write in progress
         if state == "done" and isinstance(final, dict) and isinstance(metrics, str):
             # the summary holds the results: a damaged log does not make the run unreadable
-            note = f"{metrics}: the log is damaged; the results shown come from summary.json"
+            note = f"log damaged: metrics.jsonl {metrics.rsplit(': ', 1)[-1]}; the results come from summary.json"
         elif state == "unreadable" or isinstance(summary, str) or isinstance(metrics, str):
             state = "unreadable"
             error = next(x for x in (st.error, summary, metrics) if isinstance(x, str))
         elif torn:
-            note = f"{run_dir / 'metrics.jsonl'}: the log is damaged (its last line is cut short)"
+            note = "log damaged: the last line of metrics.jsonl is cut short"
         success = cost = None
         label = "-"
         if isinstance(final, dict):
@@ -285,7 +285,7 @@ class RunScanner:
         if elapsed is None and isinstance(summary, dict):
             elapsed = summary.get("wall_seconds_last_session")
         cycles = st.cycles or int(cfg.get("cycles") or 0)
-        cycle = st.cycle if st.record else (cycles if state == "done" else 0)
+        cycle = cycles if state == "done" else st.cycle
         return RunRow(
             **base,
             algo=str(cfg.get("algo", "?")),

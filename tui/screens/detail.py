@@ -159,6 +159,8 @@ class DetailScreen(Screen[None]):
         #: Outcomes of evaluations and renders, by run (they outlive the screen showing another run).
         self._results: dict[Path, list[Text]] = {}
         self._results_text: Text | None = None
+        #: Evaluations under way: their line in the results, what they do now, when they started.
+        self._ticking: dict[int, tuple[Text, str, float]] = {}
         self._ready = False
         #: A theme change while this screen was off the stack: restyle it when it is shown next
         #: (Textual restyles only the screens on the stack).
@@ -204,6 +206,7 @@ class DetailScreen(Screen[None]):
         apply_compact(self, self.app.size.height)
         self.app.theme_changed_signal.subscribe(self, self._theme_changed)
         self._ready = True
+        self.set_interval(1.0, self._tick)
         self.runs_updated(self.rbsl.rows)
 
     def _theme_changed(self, _theme: object) -> None:
@@ -400,7 +403,9 @@ class DetailScreen(Screen[None]):
 
         def chosen(req: EvalRequest | None) -> None:
             if req is not None:
-                note = Text(f"evaluating {req.episodes} episodes per checkpoint: starting…", "yellow")
+                name = eval_label({"episodes": req.episodes, "limit_asked": req.limit, "no_recovery": req.no_recovery})
+                note = Text(f"{name}: loading the checkpoints, 0s…", "yellow")
+                self._ticking[id(note)] = (note, f"{name}: loading the checkpoints", time.monotonic())
                 self._evaluate(run_dir, req, self._note(run_dir, note))
 
         self.app.push_screen(EvalScreen(limit, loaded is not None and loaded.algo == "rbsl"), chosen)
@@ -420,7 +425,6 @@ class DetailScreen(Screen[None]):
         if req.no_recovery:
             argv.append("--no-recovery")
         name = eval_label({"episodes": req.episodes, "limit_asked": req.limit, "no_recovery": req.no_recovery})
-        t0 = time.monotonic()
         result: dict[str, Any] | None = None
         errors = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: warnings cannot fill it and block
         proc = subprocess.Popen(
@@ -436,13 +440,8 @@ class DetailScreen(Screen[None]):
             if "progress" in msg:
                 p = msg["progress"]
                 step = 1 if p["checkpoint"] == "final" else 2
-                self.post_message(
-                    ActionProgress(
-                        f"{name}: {p['checkpoint']} checkpoint ({step} of 2), {p['done']}/{p['total']} episodes, "
-                        f"{format_elapsed(time.monotonic() - t0)}…",
-                        pending,
-                    )
-                )
+                line = f"{name}: {p['checkpoint']} checkpoint ({step} of 2), {p['done']}/{p['total']} episodes"
+                self.post_message(ActionProgress(line, pending))
             elif "result" in msg:
                 result = msg["result"]
         proc.wait()
@@ -471,8 +470,19 @@ class DetailScreen(Screen[None]):
 
     def on_action_progress(self, message: ActionProgress) -> None:
         """An evaluation's progress: its line in the results, updated in place."""
-        message.pending.plain = message.line
-        self._results_text = None  # the same Text object, changed: repaint
+        hit = self._ticking.get(id(message.pending))
+        if hit is not None:
+            self._ticking[id(message.pending)] = (hit[0], message.line, hit[2])
+        self._tick()
+
+    def _tick(self) -> None:
+        """Each evaluation under way says what it does and for how long (every second)."""
+        if not self._ticking:
+            return
+        now = time.monotonic()
+        for text, line, t0 in self._ticking.values():
+            text.plain = f"{line}, {format_elapsed(now - t0)}…"
+        self._results_text = None  # the same Text objects, changed: repaint
         self._show_results()
 
     def action_render(self) -> None:
@@ -494,6 +504,7 @@ class DetailScreen(Screen[None]):
 
     def on_action_done(self, message: ActionDone) -> None:
         """Show an evaluation's or a render's outcome (kept with its run, shown when that run is)."""
+        self._ticking.pop(id(message.pending), None)
         results = self._results.get(message.run_dir, [])
         self._results[message.run_dir] = [r for r in results if r is not message.pending] + [message.text]
         self._show_results()

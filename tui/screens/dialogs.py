@@ -94,7 +94,9 @@ class QuitScreen(ModalScreen[str | None]):
 
     def compose(self) -> ComposeResult:
         """The question and three buttons."""
-        runs = f"{self.active} run{'s' * (self.active != 1)} this app started running"
+        parts = [f"{self.active} run{'s' * (self.active != 1)} this app started running"] if self.active else []
+        parts += [f"{self.queued} queued"] if self.queued else []
+        runs = " and ".join(parts)
         queue = (
             f"\n{self.queued} queued run{'s' * (self.queued != 1)} not started yet: the queue lives in the app "
             "and is dropped when it quits."
@@ -182,7 +184,7 @@ class EvalScreen(ModalScreen[EvalRequest | None]):
     def compose(self) -> ComposeResult:
         """Two fields, a checkbox, two buttons."""
         with Vertical(classes="dialog"):
-            yield Static("[b]Evaluate the run's final and best checkpoints[/b] (rbsl-lab eval)")
+            yield Static("[b]Evaluate the run's final and best checkpoints[/b] (as rbsl-lab eval; each result is kept)")
             yield Label("episodes per checkpoint")
             yield Input("20", id="episodes")
             yield Label("", id="episodes-error", classes="error")
