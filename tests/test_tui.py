@@ -436,7 +436,9 @@ async def test_detail_curves_config_log_and_evaluate(
         await wait_until(pilot, lambda: not go.has_class("-active"), timeout=30)
         await pilot.click("#go")
         await wait_until(pilot, lambda: app.screen is screen, timeout=30)  # the dialog closes (slow under load)
-        await wait_until(pilot, lambda: "final (cycle 6)" in str(screen.query_one("#results", Static).render()))
+        # a process of its own that imports torch and the tasks, then rolls out: minutes on a loaded machine
+        results = screen.query_one("#results", Static)
+        await wait_until(pilot, lambda: "final (cycle 6)" in str(results.render()), timeout=600)
         assert "eval 2 ep, l=0.5:" in str(screen.query_one("#results", Static).render())
         assert "limit l = 0.5 per episode = Q_C 0.262 (absorbing)" in str(screen.query_one("#results", Static).render())
         assert (tmp_path / "r" / "evals" / "eval_final_2_limit0.5.npz").exists()
