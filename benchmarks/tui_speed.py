@@ -365,8 +365,9 @@ def main() -> None:
               f"  (runs: {', '.join(f'{s:.2f}' for s in startups)})  target < 2 s")  # fmt: skip
         views = [first_views(root) for _ in range(3)]
         for i, name in enumerate(("first help (f1 at once)", "first run opened (enter)", "first log view (3)")):
-            values = [v[i] for v in views]
-            print(f"{name}: median {statistics.median(values):.2f} s  (runs: {', '.join(f'{v:.2f}' for v in values)})")
+            seconds = [v[i] for v in views]
+            runs = ", ".join(f"{v:.2f}" for v in seconds)
+            print(f"{name}: median {statistics.median(seconds):.2f} s  (runs: {runs})")
         lat = key_latencies(root)
         bare = bare_latencies()
     bare_ms = statistics.median(v[0] for v in bare["bare DataTable: cursor"]) * 1000
