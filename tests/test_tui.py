@@ -51,7 +51,9 @@ async def settle(pilot: Pilot[None]) -> None:
         await pilot.pause()
 
 
-async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: float = 90.0) -> None:
+async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: float = 600.0) -> None:
+    """Wait for ``cond``, giving up after ``timeout`` seconds: bounds generous enough for a machine
+    whose cores are all busy (a run's process then takes minutes to import and train), never timings."""
     deadline = time.monotonic() + timeout
     while not cond():
         app = pilot.app
@@ -264,17 +266,17 @@ async def test_cancel_a_running_run_from_the_table(tmp_path: Path) -> None:
         await wait_until(pilot, lambda: any(r.key == key and r.state == "running" and not r.starting for r in app.rows))
         for keep in ("enter", "n"):  # asks first: enter (on "keep") or n keeps the run going
             await pilot.press("c")
-            await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+            await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
             await pilot.press(keep)
             await pilot.pause(0.3)
             assert isinstance(app.screen, RunsScreen) and states(app).get(key) == "running"
             assert read_state(tmp_path / key).state == "running"
         await pilot.press("c")
-        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
         await pilot.press("y")
-        await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=30)
+        await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=120)
         job = app.launcher.jobs[0]
-        assert job.proc is not None and job.proc.wait(timeout=30) == 143
+        assert job.proc is not None and job.proc.wait(timeout=120) == 143
         st = read_state(tmp_path / key)
         assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
         assert "cancelled (SIGTERM); the run can be resumed" in job.log.read_text()
@@ -314,7 +316,7 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
         queued = next(r.key for r in app.rows if r.state == "queued")
         table.move_cursor(row=table_keys(app).index(queued))
         await pilot.press("c")
-        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
         assert "off the queue" in str(app.screen.query_one(".question", Static).render())
         await pilot.press("y")
         await pilot.pause(0.3)
@@ -322,7 +324,7 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
         for job in app.launcher.active():
             assert job.proc is not None
             job.proc.terminate()
-            job.proc.wait(timeout=30)
+            job.proc.wait(timeout=120)
         app.launcher.jobs.clear()
 
 
@@ -334,7 +336,7 @@ async def test_a_launch_that_cannot_start_shows_failed_and_the_app_goes_on(tmp_p
         await settle(pilot)
         app.launcher.submit(root / "a", ["train", "--algo", "gcsl", "--out", str(root / "a")], "train")
         app.refresh_runs()
-        await wait_until(pilot, lambda: states(app).get("a") == "failed", timeout=30)
+        await wait_until(pilot, lambda: states(app).get("a") == "failed", timeout=120)
         (row,) = app.rows
         assert row.error == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
         assert any("cannot start the run" in str(n.message) for n in app._notifications)
@@ -423,19 +425,19 @@ async def test_detail_curves_config_log_and_evaluate(
         assert "metrics.jsonl" in str(screen.query_one("#logtext", Static).render())
         # evaluate with another limit: a bad limit is refused inline, then it runs
         await pilot.press("e")
-        await wait_until(pilot, lambda: isinstance(app.screen, EvalScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, EvalScreen), timeout=120)
         app.screen.query_one("#episodes", Input).value = "2"
         app.screen.query_one("#limit", Input).value = "-1"
         await pilot.click("#go")
-        await wait_until(pilot, lambda: bool(str(app.screen.query_one("#limit-error", Label).render())), timeout=30)
+        await wait_until(pilot, lambda: bool(str(app.screen.query_one("#limit-error", Label).render())), timeout=120)
         assert str(app.screen.query_one("#limit-error", Label).render()) == (
             "the cost limit l must be in [0, 50] violations per episode, got -1.0"
         )
         app.screen.query_one("#limit", Input).value = "0.5"
         go = app.screen.query_one("#go", Button)  # a button ignores clicks while it shows the last one
-        await wait_until(pilot, lambda: not go.has_class("-active"), timeout=30)
+        await wait_until(pilot, lambda: not go.has_class("-active"), timeout=120)
         await pilot.click("#go")
-        await wait_until(pilot, lambda: app.screen is screen, timeout=30)  # the dialog closes (slow under load)
+        await wait_until(pilot, lambda: app.screen is screen, timeout=120)  # the dialog closes (slow under load)
         # a process of its own that imports torch and the tasks, then rolls out: minutes on a loaded machine
         results = screen.query_one("#results", Static)
         await wait_until(pilot, lambda: "final (cycle 6)" in str(results.render()), timeout=600)
@@ -450,7 +452,7 @@ async def test_detail_curves_config_log_and_evaluate(
         assert (record["episodes"], record["limit_asked"], record["final"]["cycle"]) == (2, 0.5, 6)
         await pilot.press("4")
         hist = screen.query_one("#hist", DataTable)
-        await wait_until(pilot, lambda: hist.row_count == 2, timeout=30)
+        await wait_until(pilot, lambda: hist.row_count == 2, timeout=120)
         assert [str(c) for c in hist.get_row_at(0)[1:4]] == ["eval 2 ep, l=0.5", "final", "6"]
         assert "1 evaluation kept in" in str(screen.query_one("#histnote", Static).render())
         await pilot.press("1")
@@ -479,7 +481,7 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         detail = app.detail_screen()
-        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built before the first open
+        await wait_until(pilot, lambda: detail.is_running, timeout=120)  # built before the first open
         table = app.screen.query_one("#runs", DataTable)
         runs_keys = footer_keys(app)
         assert runs_keys[:5] == ["New", "Cancel", "Resume", "Summary", "Data"]
@@ -555,7 +557,7 @@ async def test_the_reused_run_screen_takes_a_theme_changed_while_it_was_hidden(t
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         detail = app.detail_screen()
-        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built, off the stack
+        await wait_until(pilot, lambda: detail.is_running, timeout=120)  # built, off the stack
         table = app.screen.query_one("#runs", DataTable)
 
         async def open_first() -> None:
@@ -598,7 +600,7 @@ async def test_the_reused_run_screen_follows_the_run_it_shows_as_it_trains(tmp_p
         line = {"kind": "eval", "cycle": 6, "updates": 24, **eval_metrics(0.9, 2.5)}
         with (tmp_path / "gofar_reach_0.1-0.9_s0" / "metrics.jsonl").open("a") as f:
             f.write(json.dumps(line) + "\n")
-        await wait_until(pilot, lambda: evals.row_count == 3, timeout=30)
+        await wait_until(pilot, lambda: evals.row_count == 3, timeout=120)
         assert [str(c) for c in evals.get_row_at(2)][:4] == ["eval", "6", "24", "0.900"]
         assert screen.query_one("#costs", LineChart).series[0].ys[-1] == 2.5
         await wait_until(pilot, lambda: "cycle      6 eval" in str(screen.query_one("#logtext", Static).render()))
@@ -627,7 +629,7 @@ async def test_the_app_process_freezes_the_collector_after_the_warm_up(tmp_path:
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2, freeze_gc=True)
     try:
         async with app.run_test(size=SIZE) as pilot:
-            await wait_until(pilot, lambda: gc.get_freeze_count() > 0, timeout=60)
+            await wait_until(pilot, lambda: gc.get_freeze_count() > 0, timeout=300)
             assert "rbsl_lab.sweep" in sys.modules  # frozen once the warm-up imported the library
     finally:
         gc.unfreeze()
@@ -647,7 +649,7 @@ async def test_quit_offers_to_stop_only_the_apps_own_runs(tmp_path: Path) -> Non
             await settle(pilot)
             assert sorted(states(app).values()) == ["running", "running"]
             await pilot.press("ctrl+q")  # none of its own: it quits at once, offering nothing
-            await wait_until(pilot, lambda: app.return_code is not None, timeout=30)
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=120)
         assert app.return_code == 0
         assert all(s.poll() is None for s in sleepers)  # left alone
         app = RbslApp(root, refresh_interval=0.1, limit=4)
@@ -659,17 +661,17 @@ async def test_quit_offers_to_stop_only_the_apps_own_runs(tmp_path: Path) -> Non
             app.refresh_runs()
             await wait_until(pilot, lambda: job.state == "active")
             await pilot.press("ctrl+q")
-            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
             question = str(app.screen.query_one(".question", Static).render())
             assert "Quit with 1 run this app started running?" in question
             assert "2 more runs under the root, started elsewhere" in question
             await pilot.press("escape")
             assert isinstance(app.screen, RunsScreen)
             await pilot.press("ctrl+q")
-            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
             await pilot.press("s")
-            await wait_until(pilot, lambda: app.return_code is not None, timeout=60)
-        assert job.proc is not None and job.proc.wait(timeout=30) == -15  # its own: stopped
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=300)
+        assert job.proc is not None and job.proc.wait(timeout=120) == -15  # its own: stopped
         assert all(s.poll() is None for s in sleepers)  # the others' still run
     finally:
         for s in sleepers:
@@ -683,6 +685,7 @@ async def test_stop_on_quit_waits_for_a_starting_run_so_it_ends_cancelled(tmp_pa
     slow.chmod(0o755)
     root = tmp_path / "runs"
     app = RbslApp(root, refresh_interval=0.1, limit=2)
+    app.CLAIM_WAIT = 600  # the run must take its directory first, however loaded the machine
     app.launcher.python = str(slow)
     run_dir = root / "gcsl_reach_0.5-0.5_s0"
     argv = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--seed", "0", "--preset", "smoke"]
@@ -697,11 +700,11 @@ async def test_stop_on_quit_waits_for_a_starting_run_so_it_ends_cancelled(tmp_pa
         assert not (run_dir / "status.json").exists()  # still starting: nothing on disk yet
         assert [r.starting for r in app.rows if r.path == run_dir] == [True]
         await pilot.press("ctrl+q")
-        await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
         await pilot.press("s")
-        await wait_until(pilot, lambda: app.return_code is not None, timeout=120)
+        await wait_until(pilot, lambda: app.return_code is not None, timeout=900)
     job = app.launcher.jobs[0]
-    assert job.proc is not None and job.proc.wait(timeout=60) == 143  # it took the directory, then SIGTERM
+    assert job.proc is not None and job.proc.wait(timeout=300) == 143  # it took the directory, then SIGTERM
     st = read_state(run_dir)
     assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
     assert (run_dir / "config.json").exists()  # resumable
