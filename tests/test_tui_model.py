@@ -253,3 +253,18 @@ def test_a_run_that_cannot_start_is_failed_with_one_line(tmp_path: Path) -> None
         assert (job.state, job.proc) == ("exited", None)
         assert job.error_line() == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
     assert launcher.queued() == [] and launcher.active() == []
+
+
+def test_the_evaluation_history_reads_each_kept_record_and_names_a_bad_one(tmp_path: Path) -> None:
+    from rbsl_lab.tui.evaluation import HISTORY_DIR, label, read_history
+
+    assert read_history(tmp_path) == []  # none kept yet
+    folder = tmp_path / HISTORY_DIR
+    folder.mkdir(parents=True)
+    record = {"episodes": 20, "limit_asked": 0.5, "no_recovery": True, "final": {"cycle": 6}, "best": {"cycle": 2}}
+    (folder / "20261222T100000Z-1.json").write_text(json.dumps(record))
+    (folder / "20261222T110000Z-2.json").write_text('{"final": ')  # cut short
+    (folder / ".20261222T120000Z-3.json.4.tmp").write_text("{}")  # a write in progress: not a record yet
+    good, bad = read_history(tmp_path)
+    assert good.record == record and label(record) == "eval 20 ep, l=0.5, pi_g only"
+    assert (bad.record, bad.error) == (None, f"{bad.path}: unreadable (JSONDecodeError)")
