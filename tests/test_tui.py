@@ -28,8 +28,8 @@ from rbsl_lab.train import train
 from rbsl_lab.tui.app import RbslApp
 from rbsl_lab.tui.launcher import Launcher
 from rbsl_lab.tui.screens.datasets import DatasetsScreen
-from rbsl_lab.tui.screens.detail import DetailScreen, load_run
-from rbsl_lab.tui.screens.dialogs import EvalScreen, QuitScreen
+from rbsl_lab.tui.screens.detail import ActionProgress, DetailScreen, load_run
+from rbsl_lab.tui.screens.dialogs import ConfirmCancelScreen, EvalScreen, QuitScreen
 from rbsl_lab.tui.screens.help import HelpScreen
 from rbsl_lab.tui.screens.new_run import NewRunScreen
 from rbsl_lab.tui.screens.runs import RunsScreen
@@ -51,7 +51,9 @@ async def settle(pilot: Pilot[None]) -> None:
         await pilot.pause()
 
 
-async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: float = 90.0) -> None:
+async def wait_until(pilot: Pilot[None], cond: Callable[[], bool], timeout: float = 600.0) -> None:
+    """Wait for ``cond``, giving up after ``timeout`` seconds: bounds generous enough for a machine
+    whose cores are all busy (a run's process then takes minutes to import and train), never timings."""
     deadline = time.monotonic() + timeout
     while not cond():
         app = pilot.app
@@ -262,10 +264,19 @@ async def test_cancel_a_running_run_from_the_table(tmp_path: Path) -> None:
         key = "gcsl_reach_0.5-0.5_s0"
         await wait_until(pilot, lambda: read_state(tmp_path / key).cycle > 10 if (tmp_path / key).exists() else False)
         await wait_until(pilot, lambda: any(r.key == key and r.state == "running" and not r.starting for r in app.rows))
+        for keep in ("enter", "n"):  # asks first: enter (on "keep") or n keeps the run going
+            await pilot.press("c")
+            await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
+            await pilot.press(keep)
+            await pilot.pause(0.3)
+            assert isinstance(app.screen, RunsScreen) and states(app).get(key) == "running"
+            assert read_state(tmp_path / key).state == "running"
         await pilot.press("c")
-        await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
+        await pilot.press("y")
+        await wait_until(pilot, lambda: states(app).get(key) == "cancelled", timeout=120)
         job = app.launcher.jobs[0]
-        assert job.proc is not None and job.proc.wait(timeout=30) == 143
+        assert job.proc is not None and job.proc.wait(timeout=120) == 143
         st = read_state(tmp_path / key)
         assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
         assert "cancelled (SIGTERM); the run can be resumed" in job.log.read_text()
@@ -305,13 +316,32 @@ async def test_queue_respects_the_limit_and_a_queued_run_can_be_dropped(tmp_path
         queued = next(r.key for r in app.rows if r.state == "queued")
         table.move_cursor(row=table_keys(app).index(queued))
         await pilot.press("c")
+        await wait_until(pilot, lambda: isinstance(app.screen, ConfirmCancelScreen), timeout=120)
+        assert "off the queue" in str(app.screen.query_one(".question", Static).render())
+        await pilot.press("y")
         await pilot.pause(0.3)
         assert queued not in states(app)
         for job in app.launcher.active():
             assert job.proc is not None
             job.proc.terminate()
-            job.proc.wait(timeout=30)
+            job.proc.wait(timeout=120)
         app.launcher.jobs.clear()
+
+
+async def test_a_launch_that_cannot_start_shows_failed_and_the_app_goes_on(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("")
+    root = tmp_path / "file" / "runs"  # removed or unwritable after the app started: nothing can be made there
+    app = RbslApp(root, refresh_interval=0.1, limit=2)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        app.launcher.submit(root / "a", ["train", "--algo", "gcsl", "--out", str(root / "a")], "train")
+        app.refresh_runs()
+        await wait_until(pilot, lambda: states(app).get("a") == "failed", timeout=120)
+        (row,) = app.rows
+        assert row.error == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
+        assert any("cannot start the run" in str(n.message) for n in app._notifications)
+        await pilot.press("down")  # the app goes on
+        assert app.return_code is None and isinstance(app.screen, RunsScreen)
 
 
 async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
@@ -357,9 +387,19 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         assert rows[0][5].startswith(f"{best_cells[0].success_mean:.3f}")
 
 
-async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_thread: None) -> None:
+async def test_detail_curves_config_log_and_evaluate(
+    tmp_path: Path, one_torch_thread: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
     cfg = resolve_config("rbsl", "reach", "0.5-0.5", preset="smoke", eval_every=2)
     train(cfg, tmp_path / "r")
+    progress: list[str] = []
+    shown = DetailScreen.on_action_progress
+
+    def spy(self: DetailScreen, message: ActionProgress) -> None:
+        progress.append(message.line)
+        shown(self, message)
+
+    monkeypatch.setattr(DetailScreen, "on_action_progress", spy)
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
@@ -385,23 +425,37 @@ async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_t
         assert "metrics.jsonl" in str(screen.query_one("#logtext", Static).render())
         # evaluate with another limit: a bad limit is refused inline, then it runs
         await pilot.press("e")
-        await wait_until(pilot, lambda: isinstance(app.screen, EvalScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, EvalScreen), timeout=120)
         app.screen.query_one("#episodes", Input).value = "2"
         app.screen.query_one("#limit", Input).value = "-1"
         await pilot.click("#go")
-        await wait_until(pilot, lambda: bool(str(app.screen.query_one("#limit-error", Label).render())), timeout=30)
+        await wait_until(pilot, lambda: bool(str(app.screen.query_one("#limit-error", Label).render())), timeout=120)
         assert str(app.screen.query_one("#limit-error", Label).render()) == (
             "the cost limit l must be in [0, 50] violations per episode, got -1.0"
         )
         app.screen.query_one("#limit", Input).value = "0.5"
         go = app.screen.query_one("#go", Button)  # a button ignores clicks while it shows the last one
-        await wait_until(pilot, lambda: not go.has_class("-active"), timeout=30)
+        await wait_until(pilot, lambda: not go.has_class("-active"), timeout=120)
         await pilot.click("#go")
-        await wait_until(pilot, lambda: app.screen is screen, timeout=30)  # the dialog closes (slow under load)
-        await wait_until(pilot, lambda: "final (cycle 6)" in str(screen.query_one("#results", Static).render()))
+        await wait_until(pilot, lambda: app.screen is screen, timeout=120)  # the dialog closes (slow under load)
+        # a process of its own that imports torch and the tasks, then rolls out: minutes on a loaded machine
+        results = screen.query_one("#results", Static)
+        await wait_until(pilot, lambda: "final (cycle 6)" in str(results.render()), timeout=600)
         assert "eval 2 ep, l=0.5:" in str(screen.query_one("#results", Static).render())
         assert "limit l = 0.5 per episode = Q_C 0.262 (absorbing)" in str(screen.query_one("#results", Static).render())
         assert (tmp_path / "r" / "evals" / "eval_final_2_limit0.5.npz").exists()
+        # its progress was shown as it went, and its result is kept on disk and listed on the Evals tab
+        assert "eval 2 ep, l=0.5: final checkpoint (1 of 2), 0/2 episodes" in progress[0]
+        assert any("best checkpoint (2 of 2), 2/2 episodes" in line for line in progress)
+        (kept,) = (tmp_path / "r" / "evals" / "history").glob("*.json")
+        record = json.loads(kept.read_text())
+        assert (record["episodes"], record["limit_asked"], record["final"]["cycle"]) == (2, 0.5, 6)
+        await pilot.press("4")
+        hist = screen.query_one("#hist", DataTable)
+        await wait_until(pilot, lambda: hist.row_count == 2, timeout=120)
+        assert [str(c) for c in hist.get_row_at(0)[1:4]] == ["eval 2 ep, l=0.5", "final", "6"]
+        assert "1 evaluation kept in" in str(screen.query_one("#histnote", Static).render())
+        await pilot.press("1")
         # render: the path, or the command's error line in a build without 'rbsl-lab render'
         await pilot.press("v")
         await wait_until(pilot, lambda: "render" in str(screen.query_one("#results", Static).render()).split("\n")[-1])
@@ -427,7 +481,7 @@ async def test_one_run_screen_shows_each_run_opened_and_nothing_of_the_last(tmp_
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         detail = app.detail_screen()
-        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built before the first open
+        await wait_until(pilot, lambda: detail.is_running, timeout=120)  # built before the first open
         table = app.screen.query_one("#runs", DataTable)
         runs_keys = footer_keys(app)
         assert runs_keys[:5] == ["New", "Cancel", "Resume", "Summary", "Data"]
@@ -503,7 +557,7 @@ async def test_the_reused_run_screen_takes_a_theme_changed_while_it_was_hidden(t
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         detail = app.detail_screen()
-        await wait_until(pilot, lambda: detail.is_running, timeout=30)  # built, off the stack
+        await wait_until(pilot, lambda: detail.is_running, timeout=120)  # built, off the stack
         table = app.screen.query_one("#runs", DataTable)
 
         async def open_first() -> None:
@@ -546,7 +600,7 @@ async def test_the_reused_run_screen_follows_the_run_it_shows_as_it_trains(tmp_p
         line = {"kind": "eval", "cycle": 6, "updates": 24, **eval_metrics(0.9, 2.5)}
         with (tmp_path / "gofar_reach_0.1-0.9_s0" / "metrics.jsonl").open("a") as f:
             f.write(json.dumps(line) + "\n")
-        await wait_until(pilot, lambda: evals.row_count == 3, timeout=30)
+        await wait_until(pilot, lambda: evals.row_count == 3, timeout=120)
         assert [str(c) for c in evals.get_row_at(2)][:4] == ["eval", "6", "24", "0.900"]
         assert screen.query_one("#costs", LineChart).series[0].ys[-1] == 2.5
         await wait_until(pilot, lambda: "cycle      6 eval" in str(screen.query_one("#logtext", Static).render()))
@@ -575,36 +629,50 @@ async def test_the_app_process_freezes_the_collector_after_the_warm_up(tmp_path:
     app = RbslApp(tmp_path, refresh_interval=0.1, limit=2, freeze_gc=True)
     try:
         async with app.run_test(size=SIZE) as pilot:
-            await wait_until(pilot, lambda: gc.get_freeze_count() > 0, timeout=60)
+            await wait_until(pilot, lambda: gc.get_freeze_count() > 0, timeout=300)
             assert "rbsl_lab.sweep" in sys.modules  # frozen once the warm-up imported the library
     finally:
         gc.unfreeze()
 
 
-async def test_quit_with_runs_active_asks_keep_or_stop(tmp_path: Path) -> None:
+async def test_quit_offers_to_stop_only_the_apps_own_runs(tmp_path: Path) -> None:
     sleepers = [subprocess.Popen(["sleep", "60"], start_new_session=True) for _ in range(2)]
+    never = tmp_path / "never-python"  # the app's own run: starts, never claims its directory
+    never.write_text("#!/bin/sh\nexec sleep 60\n")
+    never.chmod(0o755)
+    root = tmp_path / "runs"
     try:
-        for i, s in enumerate(sleepers):
-            make_run(tmp_path, "gcsl", i, "running", pid=s.pid, pid_start=process_start_time(s.pid))
-        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
-        async with app.run_test(size=SIZE) as pilot:  # reattached: the runs of another session
-            await settle(pilot)
-            assert sorted(states(app).values()) == ["running", "running"]
-            await pilot.press("ctrl+q")
-            await pilot.pause()
-            assert isinstance(app.screen, QuitScreen)
-            await pilot.press("escape")
-            assert isinstance(app.screen, RunsScreen)
-            await pilot.press("ctrl+q", "k")
-            await pilot.pause()
-        assert app.return_code == 0
-        assert all(s.poll() is None for s in sleepers)  # kept running
-        app = RbslApp(tmp_path, refresh_interval=0.1, limit=2)
+        for i, s in enumerate(sleepers):  # runs another terminal started
+            make_run(root, "gcsl", i, "running", pid=s.pid, pid_start=process_start_time(s.pid))
+        app = RbslApp(root, refresh_interval=0.1, limit=4)
         async with app.run_test(size=SIZE) as pilot:
             await settle(pilot)
-            await pilot.press("ctrl+q", "s")
-            await pilot.pause()
-        assert [s.wait(timeout=10) for s in sleepers] == [-15, -15]  # stopped with SIGTERM
+            assert sorted(states(app).values()) == ["running", "running"]
+            await pilot.press("ctrl+q")  # none of its own: it quits at once, offering nothing
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=120)
+        assert app.return_code == 0
+        assert all(s.poll() is None for s in sleepers)  # left alone
+        app = RbslApp(root, refresh_interval=0.1, limit=4)
+        app.CLAIM_WAIT = 0.5
+        app.launcher.python = str(never)
+        async with app.run_test(size=SIZE) as pilot:
+            await settle(pilot)
+            job = app.launcher.submit(root / "mine", ["train"], "train")
+            app.refresh_runs()
+            await wait_until(pilot, lambda: job.state == "active")
+            await pilot.press("ctrl+q")
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
+            question = str(app.screen.query_one(".question", Static).render())
+            assert "Quit with 1 run this app started running?" in question
+            assert "2 more runs under the root, started elsewhere" in question
+            await pilot.press("escape")
+            assert isinstance(app.screen, RunsScreen)
+            await pilot.press("ctrl+q")
+            await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
+            await pilot.press("s")
+            await wait_until(pilot, lambda: app.return_code is not None, timeout=300)
+        assert job.proc is not None and job.proc.wait(timeout=120) == -15  # its own: stopped
+        assert all(s.poll() is None for s in sleepers)  # the others' still run
     finally:
         for s in sleepers:
             s.kill()
@@ -617,6 +685,7 @@ async def test_stop_on_quit_waits_for_a_starting_run_so_it_ends_cancelled(tmp_pa
     slow.chmod(0o755)
     root = tmp_path / "runs"
     app = RbslApp(root, refresh_interval=0.1, limit=2)
+    app.CLAIM_WAIT = 600  # the run must take its directory first, however loaded the machine
     app.launcher.python = str(slow)
     run_dir = root / "gcsl_reach_0.5-0.5_s0"
     argv = ["train", "--algo", "gcsl", "--task", "reach", "--mix", "0.5-0.5", "--seed", "0", "--preset", "smoke"]
@@ -631,11 +700,11 @@ async def test_stop_on_quit_waits_for_a_starting_run_so_it_ends_cancelled(tmp_pa
         assert not (run_dir / "status.json").exists()  # still starting: nothing on disk yet
         assert [r.starting for r in app.rows if r.path == run_dir] == [True]
         await pilot.press("ctrl+q")
-        await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=30)
+        await wait_until(pilot, lambda: isinstance(app.screen, QuitScreen), timeout=120)
         await pilot.press("s")
-        await wait_until(pilot, lambda: app.return_code is not None, timeout=120)
+        await wait_until(pilot, lambda: app.return_code is not None, timeout=900)
     job = app.launcher.jobs[0]
-    assert job.proc is not None and job.proc.wait(timeout=60) == 143  # it took the directory, then SIGTERM
+    assert job.proc is not None and job.proc.wait(timeout=300) == 143  # it took the directory, then SIGTERM
     st = read_state(run_dir)
     assert (st.state, st.error) == ("cancelled", "cancelled (SIGTERM)")
     assert (run_dir / "config.json").exists()  # resumable

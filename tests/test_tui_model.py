@@ -123,3 +123,148 @@ def test_form_small_preset_needs_the_cached_datasets(tmp_path: Path, monkeypatch
     # another folder given with --data-dir: the cache is not consulted
     monkeypatch.setenv("RBSL_LAB_CACHE", str(tmp_path / "empty"))
     assert check_form(half, tmp_path / "runs", data_dir=tmp_path).errors == {}
+
+
+def test_scan_lists_each_real_directory_once_with_links_inside_and_outside(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    root = tmp_path / "runs"
+    make_run(root, "rbsl", 0)
+    make_run(root / "grid", "gcsl", 0)
+    (root / "sub").mkdir()
+    (root / "sub" / "up").symlink_to("..")  # a link back to the root: every run again, forever
+    (root / "grid" / "again").symlink_to(root / "grid")
+    outside = tmp_path / "elsewhere"
+    make_run(outside, "wgcsl", 1)
+    (root / "ext").symlink_to(outside)  # a link out of the root: followed, once
+    (root / "ext2").symlink_to(outside)
+    (outside / "back").symlink_to(root)
+    keys = [r.key for r in RunScanner(root).scan()]
+    assert keys == ["ext/wgcsl_reach_0.1-0.9_s1", "grid/gcsl_reach_0.1-0.9_s0", "rbsl_reach_0.1-0.9_s0"]
+    # a root that is itself a link scans the same
+    (tmp_path / "alias").symlink_to(root)
+    assert len(RunScanner(tmp_path / "alias").scan()) == 3
+
+
+def test_a_run_with_a_summary_is_done_even_if_its_owner_died_before_saying_so(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    from rbsl_lab.run_state import read_state
+
+    run_dir = make_run(tmp_path, "rbsl", 0)
+    status = json.loads((run_dir / "status.json").read_text())
+    for state in ("running", "cancelled", "interrupted"):  # a dead pid: the owner died after the summary
+        (run_dir / "status.json").write_text(json.dumps({**status, "state": state, "cycle": 3, "ended": None}))
+        st = read_state(run_dir)
+        assert (st.state, st.error) == ("done", None)
+        (row,) = RunScanner(tmp_path).scan()
+        assert (row.state, row.progress, row.cycle, row.note) == ("done", 1.0, row.cycles, None)
+    (run_dir / "summary.json").unlink()
+    assert read_state(run_dir).state == "interrupted"
+
+
+def test_a_done_run_with_a_damaged_log_shows_done_and_says_so(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    run_dir = make_run(tmp_path, "rbsl", 0, curve=((0.3, 8.0), (0.6, 5.0), (0.85, 3.5)))
+    metrics = run_dir / "metrics.jsonl"
+    whole = metrics.read_bytes()
+    metrics.write_bytes(whole[:-25])  # the last line cut short, as by a kill or a full disk
+    (row,) = RunScanner(tmp_path).scan()
+    assert (row.state, row.success, row.eval_label) == ("done", 0.85, "final")
+    assert row.note == "log damaged: the last line of metrics.jsonl is cut short"
+    metrics.write_bytes(whole + b"{not json\n")  # a whole line that does not parse: the summary still holds the results
+    (row,) = RunScanner(tmp_path).scan()
+    assert (row.state, row.success) == ("done", 0.85)
+    assert row.note == "log damaged: metrics.jsonl unreadable (JSONDecodeError); the results come from summary.json"
+
+
+def test_a_running_run_mid_write_is_not_damaged(tmp_path: Path) -> None:
+    from tui_fixtures import make_run
+
+    sleeper = subprocess.Popen(["sleep", "60"], start_new_session=True)
+    try:
+        from rbsl_lab.run_state import process_start_time
+
+        run_dir = make_run(tmp_path, "gcsl", 0, "running", pid=sleeper.pid, pid_start=process_start_time(sleeper.pid))
+        with (run_dir / "metrics.jsonl").open("a") as f:
+            f.write('{"kind": "eval", "cyc')  # a write in progress
+        (row,) = RunScanner(tmp_path).scan()
+        assert (row.state, row.note, row.eval_label) == ("running", None, "cycle 4")
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def test_cli_tui_root_that_cannot_be_created_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("")
+    for root, why in (("/proc/x", "No such file or directory"), (str(tmp_path / "file" / "runs"), "Not a directory")):
+        proc = subprocess.run(
+            [sys.executable, "-m", "rbsl_lab.cli", "tui", "--root", root], capture_output=True, text=True, check=False
+        )
+        assert (proc.returncode, proc.stderr.strip().splitlines()) == (
+            2,
+            [f"rbsl-lab: error: --root {root}: cannot be created ({why})"],
+        )
+        assert proc.stdout == ""
+
+
+def test_cli_tui_creates_a_missing_root_and_says_so(tmp_path: Path) -> None:
+    from rbsl_lab.cli.tui import _root
+
+    root, notice = _root(str(tmp_path / "new" / "runs"))
+    assert root.is_dir() and notice == f"{root.resolve()} did not exist: created it as the runs root"
+    assert _root(str(root)) == (root, None)  # there already: nothing to say
+
+
+def test_run_app_returns_the_apps_exit_status(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rbsl_lab.tui
+    from rbsl_lab.tui.app import RbslApp
+
+    def crash(self: RbslApp) -> None:
+        self._return_code = 1  # as Textual's handler of an unhandled exception leaves it
+
+    monkeypatch.setattr(RbslApp, "run", crash)
+    assert rbsl_lab.tui.run_app(tmp_path) == 1
+    monkeypatch.setattr(RbslApp, "run", lambda self: None)
+    assert rbsl_lab.tui.run_app(tmp_path) == 0
+
+
+def test_cli_tui_help_says_what_the_app_is_and_its_keys() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "rbsl_lab.cli", "tui", "--help"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0
+    assert "The terminal app: launch, watch and compare training runs." in proc.stdout
+    assert "main keys:" in proc.stdout
+    for key in ("n ", "enter", "c / r", "e / v", "s / d", "f1 or ?", "ctrl+p", "ctrl+q"):
+        assert f"\n  {key}" in proc.stdout or f"  {key}" in proc.stdout, key
+
+
+def test_a_run_that_cannot_start_is_failed_with_one_line(tmp_path: Path) -> None:
+    from rbsl_lab.tui.launcher import Launcher
+
+    (tmp_path / "file").write_text("")
+    root = tmp_path / "file" / "runs"  # its log folder cannot be made
+    launcher = Launcher(root, 2)
+    jobs = [launcher.submit(root / name, ["train"], "train") for name in ("a", "b")]
+    assert launcher.pump() == jobs
+    for job in jobs:
+        assert (job.state, job.proc) == ("exited", None)
+        assert job.error_line() == f"cannot start the run: {root}/.rbsl-tui/logs: Not a directory"
+    assert launcher.queued() == [] and launcher.active() == []
+
+
+def test_the_evaluation_history_reads_each_kept_record_and_names_a_bad_one(tmp_path: Path) -> None:
+    from rbsl_lab.tui.evaluation import HISTORY_DIR, label, read_history
+
+    assert read_history(tmp_path) == []  # none kept yet
+    folder = tmp_path / HISTORY_DIR
+    folder.mkdir(parents=True)
+    record = {"episodes": 20, "limit_asked": 0.5, "no_recovery": True, "final": {"cycle": 6}, "best": {"cycle": 2}}
+    (folder / "20261222T100000Z-1.json").write_text(json.dumps(record))
+    (folder / "20261222T110000Z-2.json").write_text('{"final": ')  # cut short
+    (folder / ".20261222T120000Z-3.json.4.tmp").write_text("{}")  # a write in progress: not a record yet
+    good, bad = read_history(tmp_path)
+    assert good.record == record and label(record) == "eval 20 ep, l=0.5, pi_g only"
+    assert (bad.record, bad.error) == (None, f"{bad.path}: unreadable (JSONDecodeError)")
