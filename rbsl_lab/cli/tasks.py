@@ -13,18 +13,22 @@ if TYPE_CHECKING:
 
 
 def _cmd_tour(args: argparse.Namespace) -> int:
+    from rbsl_lab.errors import InvalidOptionError
+    from rbsl_lab.viz import check_gl_backend
+
+    check_gl_backend()  # before anything imports mujoco
+    tasks = task_list(args.tasks)
+    if not tasks:
+        raise InvalidOptionError(f"--tasks names no task (got {args.tasks!r}); e.g. reach,push or all")
+    policies = split_list(args.policies)
+    if not policies:
+        raise InvalidOptionError("--policies names no policy")
     from tqdm import tqdm
 
     from rbsl_lab.data.experts import make_policy
     from rbsl_lab.paths import check_folder_target
     from rbsl_lab.tour import format_rows, tour_task
 
-    tasks = task_list(args.tasks)
-    policies = split_list(args.policies)
-    if not policies:
-        from rbsl_lab.errors import InvalidOptionError
-
-        raise InvalidOptionError("--policies names no policy")
     if args.frames:
         check_folder_target(Path(args.frames), "--frames")
     for p in policies:  # validate every name before any work starts

@@ -25,6 +25,9 @@ def episode_list(text: str) -> list[int]:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from rbsl_lab.viz import check_gl_backend
+
+    check_gl_backend()  # before anything imports mujoco
     from tqdm import tqdm
 
     from rbsl_lab.errors import InvalidOptionError

@@ -20,3 +20,26 @@ import os
 
 # Headless offscreen rendering unless the user chose otherwise; must precede the first mujoco import.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+#: What MuJoCo 3 accepts for ``MUJOCO_GL`` on Linux (``mujoco/rendering/classic/gl_context.py``).
+GL_BACKENDS: tuple[str, ...] = ("egl", "osmesa", "glx", "glfw", "enable", "enabled", "on", "true", "1", "")
+_GL_OFF: tuple[str, ...] = ("disable", "disabled", "off", "false", "0")
+
+
+def check_gl_backend() -> None:
+    """Refuse a ``MUJOCO_GL`` that ``import mujoco`` would die on, in one line, before any work.
+
+    MuJoCo reads the variable when it is first imported and raises a ``RuntimeError`` from deep
+    inside its rendering module for a value it does not know; a command checks it first instead.
+
+    Raises:
+        InvalidOptionError: naming the value and the valid ones.
+    """
+    from rbsl_lab.errors import InvalidOptionError
+
+    value = os.environ.get("MUJOCO_GL", "")
+    if value.lower().strip() not in GL_BACKENDS + _GL_OFF:
+        raise InvalidOptionError(
+            f"MUJOCO_GL={value!r} is not a MuJoCo rendering backend; "
+            "valid: egl (headless, the default), osmesa, glx, glfw"
+        )

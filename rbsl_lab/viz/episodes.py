@@ -164,7 +164,9 @@ def run_identity(run_dir: Path) -> RunIdentity:
     """
     path = run_dir / "config.json"
     if not run_dir.is_dir():
-        raise EpisodeError(f"{run_dir}: no such run directory")
+        raise EpisodeError(
+            f"{run_dir}: " + ("is a file, not a run directory" if run_dir.exists() else "no such run directory")
+        )
     if not path.exists():
         raise EpisodeError(f"{run_dir}: not a run directory (no config.json)")
     try:
@@ -187,7 +189,10 @@ def eval_archive(run_dir: Path, which: str = "final") -> Path:
         summary = run_dir / "summary.json"
         if not summary.exists():
             raise EpisodeError(f"{run_dir}: the run has not finished (no summary.json), so it has no best evaluation")
-        cycle = int(json.loads(summary.read_text())["best"]["cycle"])
+        try:
+            cycle = int(json.loads(summary.read_text())["best"]["cycle"])
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+            raise EpisodeError(f"{summary}: names no best cycle ({type(exc).__name__}: {exc})") from None
         path = run_dir / "evals" / f"cycle_{cycle:06d}.npz"
         if not path.exists() and cycle == cfg.cycles:
             path = run_dir / "evals" / "final.npz"  # no periodic evaluation: the final one is the best
@@ -196,6 +201,69 @@ def eval_archive(run_dir: Path, which: str = "final") -> Path:
     if not path.exists():
         raise EpisodeError(f"{run_dir}: has no stored {which} evaluation ({path.relative_to(run_dir)} is missing)")
     return path
+
+
+def _eval_layout(e: int, t: int, nq: int) -> dict[str, tuple[int, ...]]:
+    """The shape of each key of an evaluation archive of ``e`` episodes of ``t`` steps."""
+    return {
+        "qpos": (e, t + 1, nq), "ag": (e, t + 1, 3), "goal": (e, 3), "obstacle": (e, 3), "cost": (e, t),
+        "reward": (e, t), "recovery": (e, t), "q_c": (e, t), "success": (e,), "seed": (e,),
+    }  # fmt: skip
+
+
+def read_eval_archive(path: Path, nq: int) -> dict[str, NDArray[Any]]:
+    """The arrays of an ``evals/*.npz``, checked: a zip of plain arrays, consistent shapes, finite values.
+
+    Args:
+        path: The archive (written by :func:`rbsl_lab.train.save_episodes`).
+        nq: The task model's number of joint positions.
+
+    Raises:
+        EpisodeError: one line naming the file: not a zip (a text file, an empty or cut file),
+            a missing key, a pickled (object) array, shapes that disagree, or a value that is
+            NaN or infinite.
+    """
+    import zipfile
+    import zlib
+
+    try:
+        is_zip = zipfile.is_zipfile(path)
+    except OSError as exc:
+        raise EpisodeError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if not is_zip:  # np.load would take any other bytes for a pickle and refuse it with numpy's words
+        size = path.stat().st_size
+        what = "an empty file" if size == 0 else "not a zip archive: cut short, or another kind of file"
+        raise EpisodeError(f"{path}: not a readable evaluation archive ({what})")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            missing = [k for k in EVAL_KEYS if k not in archive.files]
+            if missing:
+                raise EpisodeError(f"{path}: not an evaluation archive: missing key(s) {', '.join(missing)}")
+            arrays = {k: archive[k] for k in EVAL_KEYS}
+    except EpisodeError:
+        raise
+    except ValueError as exc:
+        if "pickle" in str(exc).lower():
+            raise EpisodeError(f"{path}: holds an object array (pickled data is refused)") from None
+        raise EpisodeError(f"{path}: not a readable evaluation archive ({exc})") from None
+    except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise EpisodeError(f"{path}: not a readable evaluation archive, cut short or corrupt ({exc})") from None
+    qpos = arrays["qpos"]
+    if qpos.ndim != 3 or qpos.shape[2] != nq or qpos.shape[1] < 2:
+        raise EpisodeError(f"{path}: qpos has shape {qpos.shape}, expected (E, T+1, {nq})")
+    e, t = int(qpos.shape[0]), int(qpos.shape[1]) - 1
+    if e == 0:
+        raise EpisodeError(f"{path}: holds no episode")
+    for key, shape in _eval_layout(e, t, nq).items():
+        a = arrays[key]
+        if a.dtype.kind not in "biuf":
+            raise EpisodeError(f"{path}: '{key}' has dtype {a.dtype}, expected numbers")
+        if a.shape != shape:
+            raise EpisodeError(f"{path}: '{key}' has shape {a.shape}, expected {shape} (qpos: {qpos.shape})")
+        if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            bad = int(np.sum(~np.isfinite(a)))
+            raise EpisodeError(f"{path}: '{key}' holds {bad:,} NaN or infinite value(s)")
+    return arrays
 
 
 def run_episodes(run_dir: Path, which: str = "final", episodes: list[int] | None = None) -> list[Episode]:
@@ -211,20 +279,8 @@ def run_episodes(run_dir: Path, which: str = "final", episodes: list[int] | None
     """
     cfg = run_identity(run_dir)
     path = eval_archive(run_dir, which)
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            missing = [k for k in EVAL_KEYS if k not in archive.files]
-            if missing:
-                raise EpisodeError(f"{path}: missing key(s) {', '.join(missing)}")
-            arrays = {k: archive[k] for k in EVAL_KEYS}
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, EpisodeError):
-            raise
-        raise EpisodeError(f"{path}: not a readable evaluation archive ({exc})") from None
+    arrays = read_eval_archive(path, task_model(cfg.task).nq)
     n = int(arrays["qpos"].shape[0])
-    nq = task_model(cfg.task).nq
-    if arrays["qpos"].ndim != 3 or arrays["qpos"].shape[2] != nq:
-        raise EpisodeError(f"{path}: qpos has shape {arrays['qpos'].shape}, expected (E, T+1, {nq})")
     out = []
     for i in _indices(episodes, n, str(path.relative_to(run_dir))):
         cost = arrays["cost"][i].astype(np.float64)
