@@ -33,6 +33,73 @@ def setting_name(limit: float | None) -> str:
     return "pi_g" if limit is None else f"limit{limit:g}"
 
 
+def check_inputs(study: Path, limits_text: str, out: Path | None = None) -> tuple[tuple[float, ...], list[Path]]:
+    """Check every input of a trade-off before any evaluation or write; one line names the first problem.
+
+    Args:
+        study: The folder of finished runs.
+        limits_text: ``--limits`` as given (comma-separated numbers).
+        out: ``--out``, the folder the tables and the figure go to (``None``: none).
+
+    Returns:
+        The limits, and the RbSL (paper variant) run directories to evaluate.
+
+    Raises:
+        RbslError: ``study`` is missing or a file or holds no finished run; ``--limits`` names
+            no limit, a non-number or a limit outside ``[0, T]``; ``out`` cannot be a folder; a
+            run's ``summary.json``, ``config.json`` or stored ``tradeoff/*.json`` does not read;
+            an RbSL run has no final checkpoint.
+    """
+    from rbsl_lab.algos.config import check_cost_limit
+    from rbsl_lab.errors import InvalidOptionError
+    from rbsl_lab.paths import check_folder_target
+    from rbsl_lab.results import read_summary
+    from rbsl_lab.runs import RunDirError, read_config
+
+    if not study.is_dir():
+        raise RunDirError(f"{study}: " + ("is a file, not a folder of runs" if study.exists() else "no such directory"))
+    texts = [x.strip() for x in limits_text.split(",") if x.strip()]
+    if not texts:
+        raise InvalidOptionError(f"--limits names no limit (got {limits_text!r}); e.g. 0.5,1,1.5,3")
+    try:
+        limits = tuple(float(x) for x in texts)
+    except ValueError:
+        raise InvalidOptionError(f"--limits expects comma-separated numbers, got {limits_text!r}") from None
+    for limit in limits:
+        check_cost_limit(limit)
+    if out is not None:
+        check_folder_target(out, "--out")
+    summaries = sorted(study.rglob("summary.json"))
+    if not summaries:
+        raise RunDirError(f"{study}: holds no finished run (no summary.json below it)")
+    rbsl = []
+    for path in summaries:
+        read_summary(path)
+        cfg = read_config(path.parent)
+        if cfg.algo != "rbsl" or cfg.variant != "paper":
+            continue
+        rbsl.append(path.parent)
+        if not (path.parent / "checkpoints" / "latest.pt").is_file():
+            raise RunDirError(f"{path.parent}: has no final checkpoint (checkpoints/latest.pt) to evaluate")
+        for stored in sorted((path.parent / "tradeoff").glob("*.json")):
+            try:
+                rec = json.loads(stored.read_text())
+            except (OSError, UnicodeDecodeError, ValueError) as exc:
+                raise RunDirError(
+                    f"{stored}: not readable JSON ({type(exc).__name__}); delete it to evaluate again"
+                ) from None
+            stored_limit = rec.get("limit") if isinstance(rec, dict) else None
+            if (
+                not isinstance(rec, dict)
+                or not isinstance(rec.get("metrics"), dict)
+                or not (stored_limit is None or (isinstance(stored_limit, dict) and "per_episode" in stored_limit))
+            ):
+                raise RunDirError(
+                    f"{stored}: not a trade-off result (no metrics or limit); delete it to evaluate again"
+                )
+    return limits, rbsl
+
+
 def evaluate_limits(
     run_dir: Path,
     limits: tuple[float, ...] = DEFAULT_LIMITS,

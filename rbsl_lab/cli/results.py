@@ -39,24 +39,10 @@ def _cmd_curve(args: argparse.Namespace) -> int:
 def _cmd_tradeoff(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from rbsl_lab.algos.config import check_cost_limit
-    from rbsl_lab.errors import InvalidOptionError
-    from rbsl_lab.runs import RunDirError, read_config
-    from rbsl_lab.tradeoff import evaluate_limits, to_csv, to_markdown, tradeoff_points
+    from rbsl_lab.tradeoff import check_inputs, evaluate_limits, to_csv, to_markdown, tradeoff_points
 
     study = Path(args.study)
-    if not study.is_dir():
-        raise RunDirError(f"{study}: no such directory")
-    try:
-        limits = tuple(float(x) for x in split_list(args.limits))
-    except ValueError:
-        raise InvalidOptionError(f"--limits expects comma-separated numbers, got {args.limits!r}") from None
-    for limit in limits:
-        check_cost_limit(limit)
-    runs = [p.parent for p in sorted(study.rglob("summary.json"))]
-    rbsl = [r for r in runs if (c := read_config(r)).algo == "rbsl" and c.variant == "paper"]
-    if not runs:
-        raise RunDirError(f"{study}: holds no finished run (no summary.json below it)")
+    limits, rbsl = check_inputs(study, args.limits, Path(args.out) if args.out else None)  # before any work
     with tqdm(total=len(rbsl) * (len(limits) + 1) * args.episodes, desc="tradeoff", unit="ep", disable=None) as bar:
         for run in rbsl:
             evaluate_limits(run, limits, args.episodes, force=args.force, on_episodes=bar.update)
