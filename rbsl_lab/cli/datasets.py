@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,7 +28,10 @@ def _cmd_make(args: argparse.Namespace) -> int:
     from rbsl_lab.data.collect import CollectConfig, collect, make_command
     from rbsl_lab.data.dataset import check_writable
     from rbsl_lab.envs import get_task
+    from rbsl_lab.errors import InvalidOptionError
 
+    if args.policy == "random" and args.noise is not None:  # it would be ignored, and not recorded
+        raise InvalidOptionError("--noise is the expert's action noise; --policy random takes none")
     out = Path(args.out)
     check_writable(out, args.force)
     cfg = CollectConfig(
@@ -35,7 +39,7 @@ def _cmd_make(args: argparse.Namespace) -> int:
         policy=args.policy,
         episodes=args.episodes,
         seed=args.seed,
-        noise=args.noise,
+        noise=0.1 if args.noise is None else args.noise,
         clearance=args.clearance,
         cost_box=args.cost_box,
     )
@@ -68,13 +72,26 @@ def _cmd_mix(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from rbsl_lab.data.catalog import format_listing, list_datasets
+    from rbsl_lab.data.catalog import format_listing, list_datasets, shipped_datasets_dir
     from rbsl_lab.data.dataset import DatasetError
 
-    folder = Path(args.dir) if args.dir else None
-    if folder is not None and not folder.is_dir():
-        raise DatasetError(f"{folder}: " + ("not a directory" if folder.exists() else "no such directory"))
-    print(format_listing(list_datasets(folder)))
+    folder = Path(args.dir) if args.dir else shipped_datasets_dir()
+    named = (
+        f"{folder}"
+        if args.dir
+        else f"{folder} (the shipped datasets"
+        + (", from RBSL_LAB_DATASETS)" if os.environ.get("RBSL_LAB_DATASETS") else ")")
+    )
+    if not folder.is_dir():
+        raise DatasetError(f"{named}: " + ("not a directory" if folder.exists() else "no such directory"))
+    rows = list_datasets(folder)
+    print(format_listing(rows))
+    failed = [r["file"] for r in rows if "error" in r]
+    if failed:
+        raise DatasetError(
+            f"{folder}: {len(failed)} of {len(rows)} .npz file(s) fail to load: {', '.join(failed)} "
+            "(reasons listed above)"
+        )
     return 0
 
 
@@ -151,7 +168,12 @@ def register(sub: Subparsers) -> None:
     make.add_argument("--episodes", type=bounded_int(1, 1_000_000), required=True, help="number of 50-step episodes")
     make.add_argument("--seed", type=seed_int, default=0, help="collection seed (default 0)")
     make.add_argument("--workers", type=bounded_int(1, 256), default=1, help="processes (output does not depend on it)")
-    make.add_argument("--noise", type=float, default=0.1, help="expert's Gaussian action noise (default 0.1)")
+    make.add_argument(
+        "--noise",
+        type=float,
+        default=None,
+        help="expert's action noise (default 0.1; not for --policy random)",
+    )
     make.add_argument("--clearance", type=_clearance, default=(0.01, 0.06), help="expert's detour clearance range")
     make.add_argument("--cost-box", default="paper", choices=["paper", "release"], help="cost region (default paper)")
     make.add_argument("--out", required=True, help="output .npz (its card .json is written beside it)")

@@ -34,12 +34,54 @@ def shipped_datasets_dir() -> Path:
     return checkout if checkout.is_dir() else Path.cwd() / "datasets"
 
 
-def list_datasets(directory: Path | None = None) -> list[dict[str, Any]]:
-    """One row per ``.npz`` in ``directory`` (default: the shipped folder), read from the cards.
+def check_card_sources(card: dict[str, Any], ds: EpisodeDataset, path: Path) -> None:
+    """Refuse a card whose policy or episode counts say another source than the arrays' ``source``.
 
-    Cards are read, not the arrays (fast); a file without a readable card gets a row that says so.
+    A card's ``policy`` (``expert`` or ``random``) and its ``expert_episodes`` /
+    ``random_episodes`` are not covered by its checksum (that is of the arrays), so an edited
+    card could call expert data random; this compares them with the arrays.
+
+    Raises:
+        DatasetError: naming the card, what it says and what the arrays hold.
     """
-    from rbsl_lab.data.dataset import pending_cards
+    from rbsl_lab.data.dataset import DatasetError
+
+    expert = int(np.sum(ds.source == 0))
+    random = int(np.sum(ds.source == 1))
+    cpath = card_path(path)
+    policy = card.get("policy")
+    if policy in ("expert", "random") and (expert if policy == "random" else random):
+        other = "expert" if policy == "random" else "random"
+        raise DatasetError(
+            f"{cpath}: the card says policy {policy!r}, but {expert if policy == 'random' else random} of the "
+            f"{ds.n_episodes} episodes' arrays come from the {other} policy (source column)"
+        )
+    for key, count in (("expert_episodes", expert), ("random_episodes", random)):
+        if key in card and card[key] != count:
+            raise DatasetError(f"{cpath}: the card says {key} {card[key]!r}, the arrays hold {count}")
+
+
+def _card_problem(card: dict[str, Any]) -> str | None:
+    """What makes a card's listed fields unusable (a statistic that is not a number...), or ``None``."""
+    for key in ("task", "policy", "mixture"):
+        if key in card and card[key] is not None and not isinstance(card[key], str):
+            return f"the card's {key} is {card[key]!r}, not a string"
+    for key in ("episodes", *STAT_KEYS):
+        value = card.get(key)
+        if key in card and (not isinstance(value, int | float) or isinstance(value, bool) or value != value):
+            return f"the card's {key} is {value!r}, not a number"
+    return None
+
+
+def list_datasets(directory: Path | None = None) -> list[dict[str, Any]]:
+    """One row per ``.npz`` in ``directory`` (default: the shipped folder), each loaded and checked.
+
+    Every file is loaded (:func:`rbsl_lab.data.load`: the arrays against the card's checksum)
+    and its card's figures checked, so an empty, cut, pickled or foreign file (a link to
+    ``/etc/passwd``), or a card whose ``success_rate`` is ``"high"``, gets a row with
+    ``error`` saying why it fails, never the card's claims.
+    """
+    from rbsl_lab.data.dataset import DatasetError, load, pending_cards
 
     directory = directory or shipped_datasets_dir()
     rows: list[dict[str, Any]] = []
@@ -49,24 +91,28 @@ def list_datasets(directory: Path | None = None) -> list[dict[str, Any]]:
         try:
             row: dict[str, Any] = {"file": path.name, "size_mb": path.stat().st_size / 1e6}
         except OSError:
-            rows.append({"file": path.name, "size_mb": 0.0, "problem": "unreadable (a broken link?)"})
+            rows.append({"file": path.name, "size_mb": 0.0, "error": "unreadable (a broken link?)"})
             continue
         if pending_cards(path):
             row["problem"] = "a write of it was interrupted; 'rbsl-lab datasets info' on it completes it"
             rows.append(row)
             continue
         try:
+            ds = load(path)
             card = json.loads(card_path(path).read_text())
-        except (OSError, ValueError):
-            card = None
-        if not isinstance(card, dict):
-            row["problem"] = "no readable card"
-        else:
-            for key in ("task", "policy", "mixture"):
-                row[key] = card.get(key) if isinstance(card.get(key), str) else None
-            for key in ("episodes", *STAT_KEYS):
-                value = card.get(key)
-                row[key] = value if isinstance(value, int | float) and not isinstance(value, bool) else None
+            problem = _card_problem(card)
+            if problem is not None:
+                raise DatasetError(f"{card_path(path)}: {problem}")
+            check_card_sources(card, ds, path)
+        except (DatasetError, OSError, ValueError) as exc:
+            row["error"] = " ".join(str(exc).split()).replace(f"{path}: ", "").replace(f"{card_path(path)}: ", "card: ")
+            rows.append(row)
+            continue
+        for key in ("task", "policy", "mixture"):
+            row[key] = card.get(key) if isinstance(card.get(key), str) else None
+        row["episodes"] = ds.n_episodes
+        for key in STAT_KEYS:
+            row[key] = card.get(key)
         rows.append(row)
     return rows
 
@@ -78,6 +124,9 @@ def format_listing(rows: list[dict[str, Any]]) -> str:
     head = f"{'file':<30}{'task':<14}{'policy':<10}{'episodes':>9}{'success':>9}{'cost ret':>10}{'viol.':>7}{'MB':>7}"
     lines = [head]
     for r in rows:
+        if "error" in r:
+            lines.append(f"{r['file']:<30}(fails to load: {r['error']})")
+            continue
         if "problem" in r:
             lines.append(f"{r['file']:<30}({r['problem']})")
             continue
@@ -93,6 +142,12 @@ def format_listing(rows: list[dict[str, Any]]) -> str:
 def format_info(ds: EpisodeDataset, path: Path) -> str:
     """A dataset's card as a table, with the statistics recomputed from its arrays beside it."""
     card = json.loads(card_path(path).read_text())
+    check_card_sources(card, ds, path)
+    problem = _card_problem(card)
+    if problem is not None:
+        from rbsl_lab.data.dataset import DatasetError
+
+        raise DatasetError(f"{card_path(path)}: {problem}")
     stats = dataset_statistics(ds.r, ds.c)
     lines = [f"{path}", f"  {ds!r}", ""]
     width = max(len(k) for k in card) + 2
