@@ -240,8 +240,32 @@ def save_episodes(path: Path, ev: Evaluation) -> None:
     """Write an evaluation's episodes as a deterministic ``.npz``, atomically."""
     tmp = path.with_name(f".{path.name}.tmp")
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_npz(ev.episodes, tmp)
-    tmp.replace(path)
+    try:
+        write_npz(ev.episodes, tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)  # a failed write (a full disk) leaves no .eval_*.npz.tmp behind
+
+
+def clear_dead_writes(run_dir: Path) -> list[Path]:
+    """Remove the temporary files a killed writer left in ``checkpoints/`` and ``evals/``.
+
+    Called under the run's claim (:func:`rbsl_lab.run_state.own_run`): no other process writes
+    the run then, so every ``.<name>.tmp`` there (``.latest.pt.<pid>.tmp`` of a process killed
+    inside ``torch.save``, ``.final.npz.tmp``) is a dead write.
+
+    Returns:
+        The files removed.
+    """
+    removed = []
+    for folder in (run_dir / "checkpoints", run_dir / "evals"):
+        if not folder.is_dir():
+            continue
+        for tmp in folder.glob(".*.tmp"):
+            if tmp.is_file() or tmp.is_symlink():
+                tmp.unlink(missing_ok=True)
+                removed.append(tmp)
+    return removed
 
 
 ProgressFn = Callable[[int, dict[str, float]], None]
@@ -507,6 +531,7 @@ def resume(
             raise RunLockedError(f"{run_dir}: another process advanced this run meanwhile; resume it again")
 
     with own_run(run_dir, cfg.cycles, "resume", start, precheck=unchanged) as owner:
+        clear_dead_writes(run_dir)
         truncate_metrics(run_dir, start)
         log = MetricsLog(run_dir, cfg.tensorboard)  # a TensorBoard log is rebuilt from the kept lines
         try:
