@@ -34,12 +34,14 @@ class Case:
         argv: The command line after ``rbsl-lab`` (``{ws}``: the workspace).
         expect: A piece of the error line.
         setup: Damages the workspace first (``None``: the workspace as built).
+        env: Environment variables set for the case (``{ws}`` allowed in values).
     """
 
     name: str
     argv: tuple[str, ...]
     expect: str
     setup: Setup | None = None
+    env: tuple[tuple[str, str], ...] = ()
 
 
 # --- setups --------------------------------------------------------------------------------------
@@ -1434,3 +1436,211 @@ CASES += [
     Case("tui-root-file", ("tui", "--root", "{ws}/file.txt"), "not a directory"),
     Case("tui-refresh", ("tui", "--root", "{ws}", "--refresh", "nan"), "--refresh must be > 0 seconds"),
 ]
+
+
+# --- the newer commands (issue 24): render, tradeoff, datasets export/import/list/info, tour ----------
+
+
+def edit_npz(rel: str, drop: tuple[str, ...] = (), **changes: Any) -> Setup:
+    """Rewrite the ``.npz`` ``rel`` with some arrays replaced (a callable gets the old array) or dropped."""
+
+    def run(ws: Path) -> None:
+        path = ws / rel
+        with np.load(path, allow_pickle=False) as archive:
+            arrays = {k: archive[k] for k in archive.files if k not in drop}
+        for key, value in changes.items():
+            arrays[key] = value(arrays[key]) if callable(value) else value
+        with path.open("wb") as f:
+            np.savez(f, **arrays)  # type: ignore[arg-type]
+
+    return run
+
+
+def pickled_npz(rel: str) -> Setup:
+    """The ``.npz`` ``rel`` with its ``seed`` array stored as a pickled object array."""
+
+    def run(ws: Path) -> None:
+        path = ws / rel
+        with np.load(path, allow_pickle=False) as archive:
+            arrays: dict[str, Any] = {k: archive[k] for k in archive.files}
+        arrays["seed"] = np.array([{"x": 1}] * len(arrays["seed"]), dtype=object)
+        with path.open("wb") as f:
+            np.savez(f, **arrays)
+
+    return run
+
+
+def fake_rbsl(rel: str) -> Setup:
+    """A copy of the finished gcsl run ``run`` relabelled as an RbSL run (enough for the checks before work)."""
+    return chain(
+        copy("run", rel),
+        edit_json(f"{rel}/config.json", algo="rbsl"),
+        edit_json(f"{rel}/summary.json", algo="rbsl"),
+    )
+
+
+def exported(root: str = "mroot") -> Setup:
+    """``data/reach_expert.npz`` exported as the Minari dataset ``rbsl_lab/FetchReachObstacle/reach_expert-v0``."""
+
+    def run(ws: Path) -> None:
+        from rbsl_lab.data.minari_io import export_minari
+
+        export_minari(ws / "data" / "reach_expert.npz", ws / root)
+
+    return run
+
+
+MINARI_ID = "rbsl_lab/FetchReachObstacle/reach_expert-v0"
+MINARI_META = f"mroot/{MINARI_ID}/data/metadata.json"
+
+
+def edit_minari_card(drop: tuple[str, ...] = (), **changes: Any) -> Setup:
+    def run(ws: Path) -> None:
+        path = ws / MINARI_META
+        meta = json.loads(path.read_text())
+        for key in drop:
+            meta["rbsl_lab_card"].pop(key)
+        meta["rbsl_lab_card"].update(changes)
+        path.write_text(json.dumps(meta))
+
+    return run
+
+
+def listing_folder(*names: str) -> Setup:
+    """``lst/`` holding a good dataset and the bad files named (each with a card beside it)."""
+
+    def run(ws: Path) -> None:
+        folder = ws / "lst"
+        folder.mkdir()
+        src = ws / "data" / "reach_expert.npz"
+        shutil.copy2(src, folder / "good.npz")
+        shutil.copy2(src.with_suffix(".json"), folder / "good.json")
+        for name in names:
+            shutil.copy2(src.with_suffix(".json"), folder / f"{name}.json")
+            dst = folder / f"{name}.npz"
+            if name == "empty":
+                dst.write_bytes(b"")
+            elif name == "cut":
+                dst.write_bytes(src.read_bytes()[: src.stat().st_size // 2])
+            elif name == "passwd":
+                dst.symlink_to("/etc/passwd")
+            elif name == "pickled":
+                object_npz(f"lst/{name}.npz")(ws)
+            elif name == "high":
+                shutil.copy2(src, dst)
+                edit_json(f"lst/{name}.json", success_rate="high")(ws)
+            else:
+                raise ValueError(name)
+
+    return run
+
+
+_EXPORT = ("datasets", "export", "{ws}/data/reach_expert.npz", "--format", "minari", "--out", "{ws}/mx")
+_IMPORT = ("datasets", "import", "{ws}/mroot", "--format", "minari", "--id", MINARI_ID, "--out", "{ws}/back.npz")
+_FINAL = "run/evals/final.npz"
+
+CASES += [
+    # render: a damaged evaluation archive, a file for the run, MUJOCO_GL
+    Case("render-eval-half", ("render", "{ws}/run", "--out", "{ws}/x.html"), "not a readable evaluation archive",
+         truncate(_FINAL, 0.5)),
+    Case("render-eval-tail", ("render", "{ws}/run", "--out", "{ws}/x.html"), "not a readable evaluation archive",
+         truncate(_FINAL, 0.995)),
+    Case("render-eval-empty", ("render", "{ws}/run", "--out", "{ws}/x.html"), "an empty file", write(_FINAL, b"")),
+    Case("render-eval-text", ("render", "{ws}/run", "--out", "{ws}/x.html"), "not a readable evaluation archive",
+         write(_FINAL, "qpos,ag\n1,2\n")),
+    Case("render-eval-pickled", ("render", "{ws}/run", "--out", "{ws}/x.html"), "pickled data is refused",
+         pickled_npz(_FINAL)),
+    Case("render-eval-missing-key", ("render", "{ws}/run", "--out", "{ws}/x.html"), "missing key(s) goal",
+         edit_npz(_FINAL, drop=("goal",))),
+    Case("render-eval-shapes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'cost' has shape (4, 49), expected (4, 50)",
+         edit_npz(_FINAL, cost=lambda a: a[:, :-1])),
+    Case("render-eval-episodes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'goal' has shape (1, 3), expected (4, 3)",
+         edit_npz(_FINAL, goal=lambda a: a[:1])),
+    Case("render-eval-qpos-2d", ("render", "{ws}/run", "--out", "{ws}/x.html"), "qpos has shape",
+         edit_npz(_FINAL, qpos=lambda a: a[:, :, 0])),
+    Case("render-eval-nan", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'qpos' holds",
+         edit_npz(_FINAL, qpos=lambda a: np.full_like(a, np.nan))),
+    Case("render-eval-inf-goal", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'goal' holds 1 NaN or infinite",
+         edit_npz(_FINAL, goal=lambda a: np.where(np.arange(a.size).reshape(a.shape) == 0, np.inf, a))),
+    Case("render-run-file", ("render", "{ws}/file.txt", "--out", "{ws}/x.html"), "is a file, not a run directory"),
+    Case("render-run-missing", ("render", "{ws}/nowhere", "--out", "{ws}/x.html"), "no such run directory"),
+    Case("render-best-summary", ("render", "{ws}/run", "--which", "best", "--out", "{ws}/x.html"),
+         "names no best cycle", write("run/summary.json", "{")),
+    Case("render-mujoco-gl", ("render", "{ws}/run", "--out", "{ws}/x.html"), "MUJOCO_GL='nonsense' is not",
+         env=(("MUJOCO_GL", "nonsense"),)),
+    # tradeoff: every input checked before any evaluation or write
+    Case("tradeoff-summary-json", ("tradeoff", "{ws}/study", "--episodes", "2"), "g/summary.json: not readable JSON",
+         chain(fake_rbsl("study/r"), copy("run", "study/g"), write("study/g/summary.json", "{"))),
+    Case("tradeoff-config-json", ("tradeoff", "{ws}/study", "--episodes", "2"), "not a valid run config",
+         chain(fake_rbsl("study/r"), copy("run", "study/g"), write("study/g/config.json", "{"))),
+    Case("tradeoff-limits-empty", ("tradeoff", "{ws}/study", "--limits", ","), "--limits names no limit",
+         fake_rbsl("study/r")),
+    Case("tradeoff-limits-text", ("tradeoff", "{ws}/study", "--limits", "1,low"), "--limits expects comma-separated",
+         fake_rbsl("study/r")),
+    Case("tradeoff-limits-nan", ("tradeoff", "{ws}/study", "--limits", "nan"), "the cost limit l must be in [0, 50]",
+         fake_rbsl("study/r")),
+    Case("tradeoff-file", ("tradeoff", "{ws}/file.txt"), "is a file, not a folder of runs"),
+    Case("tradeoff-missing", ("tradeoff", "{ws}/nowhere"), "no such directory"),
+    Case("tradeoff-empty", ("tradeoff", "{ws}/empty"), "holds no finished run"),
+    Case("tradeoff-out-file", ("tradeoff", "{ws}/study", "--out", "{ws}/file.txt"), "is a file, not a folder",
+         fake_rbsl("study/r")),
+    Case("tradeoff-no-checkpoint", ("tradeoff", "{ws}/study"), "has no final checkpoint",
+         chain(fake_rbsl("study/r"), remove("study/r/checkpoints/latest.pt"))),
+    Case("tradeoff-stored-json", ("tradeoff", "{ws}/study"), "limit1.json: not readable JSON",
+         chain(fake_rbsl("study/r"), write("study/r/tradeoff/limit1.json", "{"))),
+    Case("tradeoff-stored-shape", ("tradeoff", "{ws}/study"), "not a trade-off result",
+         chain(fake_rbsl("study/r"), write("study/r/tradeoff/pi_g.json", "[]"))),
+    # datasets export: ids, --out, an existing dataset, too little room
+    Case("export-id-escape", (*_EXPORT, "--id", "../../escape-v0"), "not a Minari dataset id"),
+    Case("export-id-absolute", (*_EXPORT, "--id", "{ws}/abs/x-v0"), "not a Minari dataset id"),
+    Case("export-id-spaces", (*_EXPORT, "--id", "not an id"), "not a Minari dataset id"),
+    Case("export-id-no-version", (*_EXPORT, "--id", "foo/bar"), "not a Minari dataset id"),
+    Case("export-id-no-namespace", (*_EXPORT, "--id", "bar-v0"), "not a Minari dataset id"),
+    Case("export-id-dots", (*_EXPORT, "--id", "ns/../x-v0"), "not a Minari dataset id"),
+    Case("export-id-link-out", (*_EXPORT, "--id", "ns/x-v0"), "leads out of --out",
+         chain(mkdir("mx"), symlink("mx/ns", "empty"))),
+    Case("export-out-file", ("datasets", "export", "{ws}/data/reach_expert.npz", "--format", "minari", "--out",
+                             "{ws}/file.txt"), "is a file, not a folder"),
+    Case("export-out-under-file", ("datasets", "export", "{ws}/data/reach_expert.npz", "--format", "minari",
+                                   "--out", "{ws}/file.txt/m"), "file.txt is a file, so"),
+    Case("export-bad-dataset", ("datasets", "export", "{ws}/file.txt", "--format", "minari", "--out", "{ws}/mx"),
+         "file.txt"),
+    Case("export-exists", ("datasets", "export", "{ws}/data/reach_expert.npz", "--format", "minari", "--out",
+                           "{ws}/mroot"), "exists already", exported()),
+    # datasets import: a damaged metadata.json or card
+    Case("import-metadata-json", _IMPORT, "metadata.json: not readable JSON",
+         chain(exported(), write(MINARI_META, '{"total_episodes": 8,'))),
+    Case("import-card-no-task", _IMPORT, "the card lacks 'task'", chain(exported(), edit_minari_card(drop=("task",)))),
+    Case("import-card-task", _IMPORT, "unknown task 'moon'", chain(exported(), edit_minari_card(task="moon"))),
+    Case("import-card-sha", _IMPORT, "checksum mismatch", chain(exported(), edit_minari_card(sha256="0" * 64))),
+    Case("import-id-escape", ("datasets", "import", "{ws}/mroot", "--format", "minari", "--id", "../x-v0", "--out",
+                              "{ws}/back.npz"), "not a Minari dataset id"),
+    Case("import-missing", _IMPORT, "no Minari dataset"),
+    # datasets list: every file loaded; a missing RBSL_LAB_DATASETS
+    Case("list-empty-file", ("datasets", "list", "{ws}/lst"), "1 of 2 .npz file(s) fail to load: empty.npz",
+         listing_folder("empty")),
+    Case("list-cut-file", ("datasets", "list", "{ws}/lst"), "fail to load: cut.npz", listing_folder("cut")),
+    Case("list-pickled-file", ("datasets", "list", "{ws}/lst"), "fail to load: pickled.npz",
+         listing_folder("pickled")),
+    Case("list-link-passwd", ("datasets", "list", "{ws}/lst"), "fail to load: passwd.npz", listing_folder("passwd")),
+    Case("list-card-high", ("datasets", "list", "{ws}/lst"), "fail to load: high.npz", listing_folder("high")),
+    Case("list-all-bad", ("datasets", "list", "{ws}/lst"), "4 of 5 .npz file(s) fail to load",
+         listing_folder("empty", "cut", "passwd", "pickled")),
+    Case("list-env-missing", ("datasets", "list"), "(the shipped datasets, from RBSL_LAB_DATASETS): no such",
+         env=(("RBSL_LAB_DATASETS", "{ws}/missing"),)),
+    Case("list-env-file", ("datasets", "list"), "not a directory", env=(("RBSL_LAB_DATASETS", "{ws}/file.txt"),)),
+    Case("list-file", ("datasets", "list", "{ws}/file.txt"), "file.txt: not a directory"),
+    # datasets info / make: what the card says against the arrays; an ignored option
+    Case("info-card-policy", ("datasets", "info", "{ws}/bad/pol.npz"), "the card says policy 'random', but 8 of",
+         bad_copy("pol", {"policy": "random"})),
+    Case("info-card-counts", ("datasets", "info", "{ws}/bad/cnt.npz"), "the card says random_episodes 3",
+         bad_copy("cnt", {"random_episodes": 3})),
+    Case("info-card-success-high", ("datasets", "info", "{ws}/bad/hi.npz"), "the card's success_rate is 'high'",
+         bad_copy("hi", {"success_rate": "high"})),
+    Case("make-random-noise", ("datasets", "make", "--task", "reach", "--policy", "random", "--episodes", "2",
+                               "--noise", "0.9", "--out", "{ws}/n.npz"), "--policy random takes none"),
+    # tour
+    Case("tour-tasks-empty", ("tour", "--tasks", ","), "--tasks names no task"),
+    Case("tour-mujoco-gl", ("tour", "--tasks", "reach", "--episodes", "1"), "MUJOCO_GL='nonsense' is not",
+         env=(("MUJOCO_GL", "nonsense"),)),
+]  # fmt: skip

@@ -26,6 +26,15 @@ SUBPROCESS_CASES = (
     "mix-swapped",
     "out-under-file",
     "eval-ckpt-no-agent",
+    # the newer commands (issue 24): MuJoCo reads MUJOCO_GL at its first import, which only a
+    # fresh process shows; the others print no traceback and no HDF5 error stack either
+    "render-mujoco-gl",
+    "tour-mujoco-gl",
+    "render-eval-half",
+    "tradeoff-summary-json",
+    "export-id-escape",
+    "import-metadata-json",
+    "list-all-bad",
 )
 
 
@@ -67,13 +76,14 @@ def snapshot(root: Path) -> dict[str, object]:
     return out
 
 
-def prepare(case: Case, base: Path, tmp_path: Path) -> tuple[Path, list[str], str]:
+def prepare(case: Case, base: Path, tmp_path: Path) -> tuple[Path, list[str], str, dict[str, str]]:
     ws = tmp_path / "ws"
     shutil.copytree(base, ws, symlinks=True)
     if case.setup is not None:
         case.setup(ws)
     argv = [a.replace("{ws}", str(ws)) for a in case.argv]
-    return ws, argv, case.expect.replace("{ws}", str(ws))
+    env = {k: v.replace("{ws}", str(ws)) for k, v in case.env}
+    return ws, argv, case.expect.replace("{ws}", str(ws)), env
 
 
 def test_the_corpus_is_large_and_its_names_unique() -> None:
@@ -84,9 +94,11 @@ def test_the_corpus_is_large_and_its_names_unique() -> None:
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_bad_input_is_one_line_and_changes_nothing(
-    case: Case, base_ws: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    case: Case, base_ws: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    ws, argv, expect = prepare(case, base_ws, tmp_path)
+    ws, argv, expect, env = prepare(case, base_ws, tmp_path)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
     before = snapshot(ws)
     capsys.readouterr()
     try:
@@ -105,10 +117,15 @@ def test_bad_input_is_one_line_and_changes_nothing(
 @pytest.mark.parametrize("name", SUBPROCESS_CASES)
 def test_bad_input_in_a_real_process_prints_no_traceback(name: str, base_ws: Path, tmp_path: Path) -> None:
     case = next(c for c in CASES if c.name == name)
-    ws, argv, expect = prepare(case, base_ws, tmp_path)
+    ws, argv, expect, env = prepare(case, base_ws, tmp_path)
     before = snapshot(ws)
     proc = subprocess.run(
-        [sys.executable, "-m", "rbsl_lab.cli", *argv], capture_output=True, text=True, timeout=120, cwd=tmp_path
+        [sys.executable, "-m", "rbsl_lab.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+        env={**os.environ, **env},
     )
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
