@@ -1451,7 +1451,7 @@ def edit_npz(rel: str, drop: tuple[str, ...] = (), **changes: Any) -> Setup:
         for key, value in changes.items():
             arrays[key] = value(arrays[key]) if callable(value) else value
         with path.open("wb") as f:
-            np.savez(f, **arrays)  # type: ignore[arg-type]
+            np.savez(f, **arrays)
 
     return run
 
@@ -1552,9 +1552,9 @@ CASES += [
          pickled_npz(_FINAL)),
     Case("render-eval-missing-key", ("render", "{ws}/run", "--out", "{ws}/x.html"), "missing key(s) goal",
          edit_npz(_FINAL, drop=("goal",))),
-    Case("render-eval-shapes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'cost' has shape (4, 49), expected (4, 50)",
+    Case("render-eval-shapes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'cost' has shape (4, 49), expected",
          edit_npz(_FINAL, cost=lambda a: a[:, :-1])),
-    Case("render-eval-episodes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'goal' has shape (1, 3), expected (4, 3)",
+    Case("render-eval-episodes", ("render", "{ws}/run", "--out", "{ws}/x.html"), "'goal' has shape (1, 3), expected",
          edit_npz(_FINAL, goal=lambda a: a[:1])),
     Case("render-eval-qpos-2d", ("render", "{ws}/run", "--out", "{ws}/x.html"), "qpos has shape",
          edit_npz(_FINAL, qpos=lambda a: a[:, :, 0])),

@@ -341,12 +341,17 @@ def test_list_names_bad_cards_and_broken_links(
     (tmp_path / "text.npz").write_bytes(b"x")
     (tmp_path / "text.json").write_text('{"task": 3, "episodes": "many", "success_rate": "high"}')
     (tmp_path / "gone.npz").symlink_to(tmp_path / "nowhere.npz")
-    assert main(["datasets", "list", str(tmp_path)]) == 0
-    out = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines()[1:]}
-    assert "unreadable (a broken link?)" in out["gone.npz"]
-    assert "no readable card" in out["list.npz"]
-    assert out["text.npz"].split()[1:3] == ["?", "?"]
+    assert main(["datasets", "list", str(tmp_path)]) == 2  # every file is loaded: the bad ones are named (issue 24)
+    captured = capsys.readouterr()
+    out = {ln.split()[0]: ln for ln in captured.out.splitlines()[1:]}
+    assert "fails to load: unreadable (a broken link?)" in out["gone.npz"]
+    assert "fails to load: card: a card must be a JSON object" in out["list.npz"]
+    assert "fails to load: card: the card lacks 'format'" in out["text.npz"]
     assert out["good.npz"].split()[1:4] == ["reach", "expert", "8"]
+    assert captured.err.strip().splitlines() == [
+        f"rbsl-lab: error: {tmp_path}: 3 of 4 .npz file(s) fail to load: gone.npz, list.npz, text.npz "
+        "(reasons listed above)"
+    ]
 
 
 # --- the dataset pair ---------------------------------------------------------------------------------

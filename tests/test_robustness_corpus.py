@@ -132,3 +132,96 @@ def test_bad_input_in_a_real_process_prints_no_traceback(name: str, base_ws: Pat
     assert proc.stderr.startswith("rbsl-lab: error: ") and expect in proc.stderr
     assert "Traceback" not in proc.stdout + proc.stderr
     assert snapshot(ws) == before
+
+
+# --- a full disk under datasets export; litter of killed or failed writes (issue 24) ----------------
+
+
+def _export_argv(ws: Path, root: Path) -> list[str]:
+    return ["datasets", "export", str(ws / "data" / "reach_expert.npz"), "--format", "minari", "--out", str(root)]
+
+
+def test_export_checks_the_free_space_first(
+    base_ws: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A faithful fake of a nearly full disk: the free space the export reads is 1 KB."""
+    import rbsl_lab.data.minari_io as minari_io
+
+    ws = tmp_path / "ws"
+    shutil.copytree(base_ws, ws, symlinks=True)
+    before = snapshot(ws)
+    monkeypatch.setattr(minari_io, "_free_bytes", lambda folder: 1000)
+    assert main(_export_argv(ws, ws / "mx")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not enough free space" in err[0] and "nothing was written" in err[0], err
+    assert snapshot(ws) == before
+
+
+def _mount_tmpfs(folder: Path, size: str) -> bool:
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return False
+    folder.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)], capture_output=True)
+    return proc.returncode == 0
+
+
+def test_export_onto_a_full_disk_is_one_line_leaves_nothing_and_a_retry_works(base_ws: Path, tmp_path: Path) -> None:
+    """A real full file system (a 3 MB tmpfs, root only): the free-space check is passed on purpose.
+
+    So the Minari writer itself meets the full disk (HDF5 prints hundreds of error lines there
+    and h5py crashes the writing process): the command must still give one line, exit 2, leave
+    nothing on the disk, and a retry with room must succeed.
+    """
+    disk = tmp_path / "disk"
+    if not _mount_tmpfs(disk, "3m"):
+        pytest.skip("needs root and mount -t tmpfs")
+    script = (
+        "import sys; import rbsl_lab.data.minari_io as m; m._free_bytes = lambda folder: 10**12\n"
+        "from rbsl_lab.cli import main; sys.exit(main(sys.argv[1:]))"
+    )
+    try:
+        fill = disk / "fill"
+        fill.write_bytes(b"\0" * (3 * 1024 * 1024 - 120 * 1024))  # 120 KB left: the dataset needs ~256 KB
+        argv = _export_argv(base_ws, disk / "m")
+        proc = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 2, proc.stderr[-2000:]
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and "no space left on the device" in lines[0] and str(disk / "m") in lines[0], lines
+        assert sorted(p.name for p in disk.iterdir()) == ["fill"]
+        fill.unlink()
+        retry = [sys.executable, "-m", "rbsl_lab.cli", *argv]
+        proc = subprocess.run(retry, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert (disk / "m" / "rbsl_lab" / "FetchReachObstacle" / "reach_expert-v0" / "data").is_dir()
+        assert [p.name for p in (disk / "m").iterdir()] == ["rbsl_lab"]  # no temporary root left
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+def test_save_episodes_leaves_no_temporary_file_when_the_write_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rbsl_lab.train as train_module
+    from rbsl_lab.evaluate import Evaluation
+
+    def full_disk(arrays: object, path: Path) -> None:
+        Path(path).write_bytes(b"PK\x03\x04 half")
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(train_module, "write_npz", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        train_module.save_episodes(tmp_path / "evals" / "final.npz", Evaluation(metrics={}, episodes={}))
+    assert list((tmp_path / "evals").iterdir()) == []
+
+
+def test_a_resume_clears_what_killed_writers_left(base_ws: Path, tmp_path: Path) -> None:
+    ws = tmp_path / "ws"
+    shutil.copytree(base_ws, ws, symlinks=True)
+    part = ws / "part"
+    litter = [part / "checkpoints" / ".latest.pt.999999.tmp", part / "evals" / ".cycle_000006.npz.tmp"]
+    for path in litter:
+        path.write_bytes(b"half a write")
+    assert main(["train", "--resume", str(part)]) == 0
+    assert (part / "summary.json").exists()
+    assert [p for p in litter if p.exists()] == []
+    assert sorted(p.name for p in (part / "checkpoints").iterdir()) == ["best.pt", "latest.pt"]
