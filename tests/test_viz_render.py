@@ -73,12 +73,33 @@ def test_animation_has_one_frame_per_stored_step(run_dir: Path) -> None:
                 assert track["times"] == times[0] + times[1]
                 assert np.diff(track["times"][:51]).tolist() == [1.0] * 50
                 assert len(track["values"]) == 3 * (2 * 52)
-    # the paths of the two episodes take turns
+    # every clip spans the whole sequence (meshcat loops each clip on its own)
+    end = times[1][-1]
+    for clip in cmd["animations"]:
+        assert clip["clip"]["duration"] == pytest.approx(end / 25.0)
+        for track in clip["clip"]["tracks"]:
+            assert track["times"][0] == 0.0 and track["times"][-1] == end, clip["path"]
+    # the paths grow: segment t of episode k shows from s_{t+1} until episode k ends
     vis = {c["path"]: c["clip"]["tracks"][0] for c in cmd["animations"] if c["path"].startswith("/rbsl/paths/")}
     start = anim.start_frame(1)
     assert start == 51 + anim.hold_frames
-    assert vis["/rbsl/paths/0"]["times"] == [0.0, float(start)] and vis["/rbsl/paths/0"]["values"] == [True, False]
-    assert vis["/rbsl/paths/1"]["values"] == [False, True]
+    assert vis["/rbsl/paths/0/4"]["times"] == [0.0, 5.0, float(start), end]
+    assert vis["/rbsl/paths/0/4"]["values"] == [False, True, False, False]
+    assert vis["/rbsl/paths/1/0"]["times"] == [0.0, float(start + 1), end]
+    assert vis["/rbsl/paths/1/0"]["values"] == [False, True, True]
+
+    def shown(path: str, frame: float) -> bool:  # a boolean track holds each key's value until the next
+        track = vis[path]
+        return bool(track["values"][max(i for i, t in enumerate(track["times"]) if t <= frame)])
+
+    for frame, k_playing, grown in ((3.0, 0, 3), (50.5, 0, 50), (start + 10.5, 1, 10), (end, 1, 50)):
+        for k in (0, 1):
+            on = [t for t in range(50) if f"/rbsl/paths/{k}/{t}" in vis and shown(f"/rbsl/paths/{k}/{t}", frame)]
+            want = [t for t in range(grown) if f"/rbsl/paths/{k}/{t}" in vis] if k == k_playing else []
+            assert on == want, (frame, k)
+    # the marker follows the tested point
+    marker = next(c for c in cmd["animations"] if c["path"] == "/rbsl/paths/marker")["clip"]["tracks"][0]
+    np.testing.assert_allclose(marker["values"][3 * 10 : 3 * 10 + 3], eps[0].point[10], atol=1e-6)
     # the goal marker jumps to the second episode's goal when it starts
     goal = next(c for c in cmd["animations"] if c["path"] == "/rbsl/sites/target0")["clip"]["tracks"][0]
     np.testing.assert_allclose(goal["values"][:3], eps[0].goal, atol=1e-6)
@@ -287,3 +308,41 @@ def test_notebook_view_is_the_page_in_an_iframe_srcdoc(run_dir: Path) -> None:
     doc = cell[len('<iframe srcdoc="') : cell.index('" style=')]
     assert '"' not in doc  # attribute-safe
     assert html_lib.unescape(doc) == page(animate(eps))  # the standalone page, no server URL
+
+
+def _pixel(camera: object, point: np.ndarray, w: int = 800, h: int = 600) -> tuple[float, float]:
+    from rbsl_lab.viz.camera import Camera
+
+    assert isinstance(camera, Camera)
+    eye, target = camera.position, np.asarray(camera.lookat)
+    f = (target - eye) / np.linalg.norm(target - eye)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    d = np.asarray(point) - eye
+    tan = np.tan(np.radians(camera.fovy) / 2)
+    x, y = (d @ r) / ((d @ f) * tan * w / h), (d @ u) / ((d @ f) * tan)
+    return (x + 1) / 2 * w, (1 - y) / 2 * h
+
+
+@pytest.mark.parametrize("task", ["reach", "push", "pickandplace", "slide"])
+def test_the_default_view_frames_the_table_and_looks_across_start_to_goal(task: str) -> None:
+    """Issue 24: the old camera showed the work area in a quarter of the frame and often hid the goal."""
+    from rbsl_lab.viz.animation import episodes_camera
+    from rbsl_lab.viz.camera import TABLE_TOP
+    from rbsl_lab.viz.export import PAGE_ASPECT
+
+    eps = dataset_episodes(shipped_datasets_dir() / f"{task}_expert.npz", [0, 1, 2])
+    for e in eps:
+        cam = episodes_camera([e], aspect=PAGE_ASPECT)
+        cx, cy, hx, hy, z = TABLE_TOP
+        corners = [_pixel(cam, np.array([cx + a * hx, cy + b * hy, z])) for a in (-1, 1) for b in (-1, 1)]
+        xs, ys = [p[0] for p in corners], [p[1] for p in corners]
+        assert min(xs) >= 0 and max(xs) <= 800 and min(ys) >= 0 and max(ys) <= 600  # the whole table top
+        assert (max(xs) - min(xs)) * (max(ys) - min(ys)) > 0.15 * 800 * 600  # big: the old view gave it 5%
+        for p in (e.goal, e.obstacle, *e.point):
+            px, py = _pixel(cam, p)
+            assert 0 <= px <= 800 and 0 <= py <= 600
+        start, goal = _pixel(cam, e.point[0]), _pixel(cam, e.goal)
+        if np.linalg.norm(e.goal[:2] - e.point[0][:2]) > 0.1:  # across the line: start and goal apart sideways
+            assert abs(goal[0] - start[0]) > 0.8 * abs(goal[1] - start[1])

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rbsl_lab.viz.camera import TABLE_TOP, Camera, frame_points, side_azimuth
 from rbsl_lab.viz.episodes import Episode, EpisodeError, apply_layout, layout_ids, task_dt, task_model
 from rbsl_lab.viz.scene import Scene, node_poses, scene_from_model
 
@@ -129,3 +130,21 @@ def step_colours(episode: Episode) -> NDArray[np.float64]:
         out[episode.recovery.astype(bool)] = RECOVERY_COLOUR
     out[episode.cost > 0.5] = COST_COLOUR
     return out
+
+
+def episodes_camera(episodes: list[Episode] | tuple[Episode, ...], aspect: float = 1.0) -> Camera:
+    """The view of some episodes of one task: the table, the paths and the goals in frame, from the side.
+
+    It looks across the first episode's line from start to goal (:func:`~rbsl_lab.viz.camera.side_azimuth`),
+    so the obstacle shows between them, and fits the table top, every tested point, goal and
+    obstacle (:func:`~rbsl_lab.viz.camera.frame_points`).
+    """
+    if not episodes:
+        raise EpisodeError("no episode to frame")
+    cx, cy, hx, hy, z = TABLE_TOP
+    table = np.array([[cx + sx * hx, cy + sy * hy, z] for sx in (-1, 1) for sy in (-1, 1)])
+    points = [table]
+    for e in episodes:
+        points += [e.point, e.goal[None], e.obstacle[None] + np.array([[0.0, 0.0, 0.05]])]
+    first = episodes[0]
+    return frame_points(np.concatenate(points), side_azimuth(first.point[0], first.goal), aspect=aspect)

@@ -12,7 +12,16 @@ Tree (``ROOT`` = ``/rbsl``)::
                                    matrix is the shape's intrinsic (y-to-z turn, ellipsoid radii)
     /rbsl/sites/<site>             animated: the site's world pose (the goal moves per episode)
     /rbsl/sites/<site>/shape       the site's shape
-    /rbsl/paths/<k>                episode k's path, visible while episode k plays
+    /rbsl/paths/<k>/<t>            episode k's path segment of step t (s_t -> s_{t+1}): it appears
+                                   when s_{t+1} is shown and stays until episode k ends, so the
+                                   path grows with the episode
+    /rbsl/paths/marker             animated: the tested point now (the growing path's head)
+    /rbsl/paths/marker/shape       its sphere
+
+Every clip of the animation spans the whole sequence (its first key at 0, its last at the last
+episode's hold key, and an explicit ``duration``): meshcat gives each clip its own loop, so a
+clip that ended earlier (the visibility of a path at the last episode's start) would restart on
+its own and show the first episode's path while the last one plays.
 
 Matrices go out column-major (three.js ``Matrix4.fromArray``), both in ``set_transform`` and in
 an object's ``matrix``. Geometry UUIDs derive from the paths, so the same input gives the same
@@ -38,6 +47,10 @@ ROOT = "/rbsl"
 
 #: Radius of the drawn path tube, metres.
 PATH_RADIUS = 0.006
+
+#: Radius and colour of the marker on the tested point (the head of the growing path).
+MARKER_RADIUS = 0.014
+MARKER_COLOUR = 0xFF00C8
 
 _NS = uuid.UUID("6f1c6c8e-3b1e-4d55-9d51-1c3f7a0c2b10")
 _TYPED = {np.dtype(np.float32): ("Float32Array", 0x17), np.dtype(np.uint32): ("Uint32Array", 0x16)}
@@ -223,22 +236,62 @@ def tube_mesh(
     return np.asarray(verts, np.float32), np.asarray(cols, np.float32)
 
 
+def segment_path(k: int, t: int) -> str:
+    """The meshcat path of episode ``k``'s path segment of step ``t``."""
+    return f"{ROOT}/paths/{k}/{t}"
+
+
+MARKER_PATH = f"{ROOT}/paths/marker"
+
+
 def path_commands(animation: Animation) -> list[Command]:
-    """One tube object per episode: the tested point's path, coloured by :func:`step_colours`."""
+    """One tube per step and episode (coloured by :func:`step_colours`), all hidden; the marker.
+
+    The animation (:func:`animation_command`) shows each segment from its step on, so the path
+    grows; a segment too short to draw (the point did not move) gets no object.
+    """
     out: list[Command] = []
     for k, episode in enumerate(animation.episodes):
-        path = f"{ROOT}/paths/{k}"
-        verts, cols = tube_mesh(episode.point, step_colours(episode))
-        geom = {
-            "uuid": _uid(path, "geometry"),
-            "type": "BufferGeometry",
-            "data": {"attributes": {"position": _typed(verts, 3), "color": _typed(cols, 3)}},
-        }
-        mat = {"uuid": _uid(path, "material"), "type": "MeshBasicMaterial", "color": 0xFFFFFF, "vertexColors": True}
-        mat["side"] = 2
-        out.append({"type": "set_object", "path": path, "object": _object(geom, mat, np.eye(4), _uid(path))})
-        out.append(set_property(path, "visible", k == 0))
+        colours = step_colours(episode)
+        for t in range(episode.steps):
+            verts, cols = tube_mesh(episode.point[t : t + 2], colours[t : t + 1])
+            if not len(verts):
+                continue
+            path = segment_path(k, t)
+            geom = {
+                "uuid": _uid(path, "geometry"),
+                "type": "BufferGeometry",
+                "data": {"attributes": {"position": _typed(verts, 3), "color": _typed(cols, 3)}},
+            }
+            mat = {"uuid": _uid(path, "material"), "type": "MeshBasicMaterial", "color": 0xFFFFFF, "vertexColors": True}
+            mat["side"] = 2
+            out.append({"type": "set_object", "path": path, "object": _object(geom, mat, np.eye(4), _uid(path))})
+            out.append(set_property(path, "visible", False))
+    sphere: dict[str, Any] = {
+        "uuid": _uid(MARKER_PATH, "geometry"),
+        "type": "SphereGeometry",
+        "radius": MARKER_RADIUS,
+        "widthSegments": 16,
+        "heightSegments": 12,
+    }
+    paint: dict[str, Any] = {"uuid": _uid(MARKER_PATH, "material"), "type": "MeshBasicMaterial", "color": MARKER_COLOUR}
+    paint.update(depthTest=False, transparent=True, opacity=0.95)  # drawn last, over the block it sits in
+    shape = f"{MARKER_PATH}/shape"  # the node moves (as a body's), its child is the sphere
+    out.append({"type": "set_object", "path": shape, "object": _object(sphere, paint, np.eye(4), _uid(shape))})
+    first = np.eye(4)
+    first[:3, 3] = animation.episodes[0].point[0]
+    out.append(set_transform(MARKER_PATH, first))
     return out
+
+
+def drawn_segments(animation: Animation) -> list[tuple[int, int]]:
+    """``(episode, step)`` of every path segment :func:`path_commands` draws."""
+    return [
+        (k, t)
+        for k, e in enumerate(animation.episodes)
+        for t in range(e.steps)
+        if float(np.linalg.norm(e.point[t + 1] - e.point[t])) >= 1e-6
+    ]
 
 
 def _quaternion_xyzw(rot: NDArray[Any]) -> list[float]:
@@ -261,15 +314,42 @@ def frame_times(animation: Animation) -> list[list[float]]:
     return out
 
 
-def animation_command(animation: Animation, play: bool = True, repetitions: int = 1000) -> Command:
-    """The ``set_animation`` command: node poses per frame, path visibility per episode.
+def end_time(animation: Animation) -> float:
+    """The last key time (in frames) of every clip: the last episode's hold key."""
+    return frame_times(animation)[-1][-1]
 
-    Nodes that never move get no track (their ``set_transform`` suffices).
+
+def segment_visibility(animation: Animation, k: int, t: int) -> tuple[list[float], list[bool]]:
+    """Key times (frames) and values of the visibility of episode ``k``'s segment of step ``t``.
+
+    Hidden until ``s_{t+1}`` is shown (frame ``start_k + t + 1``), shown until episode ``k + 1``
+    starts, hidden after; keys at 0 and at :func:`end_time` so the clip spans the sequence.
+    """
+    end = end_time(animation)
+    on = float(animation.start_frame(k) + t + 1)
+    off = float(animation.start_frame(k + 1))
+    if off < end:
+        return [0.0, on, off, end], [False, True, False, False]
+    return [0.0, on, end], [False, True, True]
+
+
+def animation_command(animation: Animation, play: bool = True, repetitions: int = 1000) -> Command:
+    """The ``set_animation`` command: node poses per frame, the growing paths, the marker.
+
+    Nodes that never move get no track (their ``set_transform`` suffices). Every clip starts at
+    0 and ends at :func:`end_time` with the same explicit ``duration``, so all loop together.
     """
     scene = animation.scene
     times = frame_times(animation)
     all_times = [t for ts in times for t in ts]
+    end = all_times[-1]
+    duration = end / animation.fps  # seconds (three.js scales the key times by 1 / fps, not the duration)
     clips = []
+
+    def clip(path: str, tracks: list[dict[str, Any]]) -> None:
+        body = {"fps": animation.fps, "name": "default", "duration": duration, "tracks": tracks}
+        clips.append({"path": path, "clip": body})
+
     stacked = np.concatenate([np.concatenate([p, p[-1:]]) for p in animation.poses])  # with hold keys
     for i in range(len(scene.nodes)):
         poses = stacked[:, i]
@@ -277,20 +357,19 @@ def animation_command(animation: Animation, play: bool = True, repetitions: int 
             continue
         pos = [float(x) for x in poses[:, :3, 3].reshape(-1)]
         quat = [x for m in poses for x in _quaternion_xyzw(m[:3, :3])]
-        tracks = [
-            {"name": ".position", "type": "vector3", "times": all_times, "values": pos},
-            {"name": ".quaternion", "type": "quaternion", "times": all_times, "values": quat},
-        ]
-        clips.append({"path": node_path(scene, i), "clip": {"fps": animation.fps, "name": "default", "tracks": tracks}})
-    n = len(animation.episodes)
-    if n > 1:
-        for k in range(n):
-            keys_t = [0.0] + [float(animation.start_frame(j)) for j in range(1, n)]
-            keys_v = [k == 0] + [k == j for j in range(1, n)]
-            track = {"name": ".visible", "type": "boolean", "times": keys_t, "values": keys_v}
-            clips.append(
-                {"path": f"{ROOT}/paths/{k}", "clip": {"fps": animation.fps, "name": "default", "tracks": [track]}}
-            )
+        clip(
+            node_path(scene, i),
+            [
+                {"name": ".position", "type": "vector3", "times": all_times, "values": pos},
+                {"name": ".quaternion", "type": "quaternion", "times": all_times, "values": quat},
+            ],
+        )
+    for k, t in drawn_segments(animation):
+        keys_t, keys_v = segment_visibility(animation, k, t)
+        clip(segment_path(k, t), [{"name": ".visible", "type": "boolean", "times": keys_t, "values": keys_v}])
+    points = np.concatenate([np.concatenate([e.point, e.point[-1:]]) for e in animation.episodes])
+    marker = [float(x) for x in points.reshape(-1)]
+    clip(MARKER_PATH, [{"name": ".position", "type": "vector3", "times": all_times, "values": marker}])
     return {
         "type": "set_animation",
         "animations": clips,

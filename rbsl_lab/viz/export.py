@@ -13,8 +13,8 @@ from pathlib import Path
 
 from rbsl_lab.errors import RbslError
 from rbsl_lab.paths import atomic_write_bytes
-from rbsl_lab.viz.animation import Animation, animate
-from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
+from rbsl_lab.viz.animation import Animation, animate, episodes_camera
+from rbsl_lab.viz.camera import Camera
 from rbsl_lab.viz.commands import animation_commands
 from rbsl_lab.viz.episodes import Episode
 from rbsl_lab.viz.html import NotebookView, standalone_html
@@ -27,13 +27,23 @@ class OutputError(RbslError, ValueError):
     """An output path that cannot be written as asked (unknown format, exists without force)."""
 
 
-def page(animation: Animation, camera: Camera = FETCH_CAMERA, title: str | None = None) -> str:
-    """The standalone HTML of an animation (see :mod:`rbsl_lab.viz.html`)."""
+#: Width over height of the pictures a page is framed for (a browser window, a notebook cell).
+PAGE_ASPECT = 4 / 3
+
+
+def page(animation: Animation, camera: Camera | None = None, title: str | None = None) -> str:
+    """The standalone HTML of an animation (see :mod:`rbsl_lab.viz.html`).
+
+    The default view frames the table, the paths and the goals from the side
+    (:func:`~rbsl_lab.viz.animation.episodes_camera`).
+    """
     name = title or f"rbsl_lab: {animation.task}, {len(animation.episodes)} episode(s)"
+    if camera is None:
+        camera = episodes_camera(animation.episodes, aspect=PAGE_ASPECT)
     return standalone_html(animation_commands(animation, camera), animation, camera, name)
 
 
-def show(episodes: list[Episode], height: int = 480, camera: Camera = FETCH_CAMERA) -> NotebookView:
+def show(episodes: list[Episode], height: int = 480, camera: Camera | None = None) -> NotebookView:
     """Episodes as an inline 3-D view for a notebook (an ``<iframe srcdoc>``: no server, no port)."""
     return NotebookView(page(animate(episodes), camera), height)
 
@@ -68,7 +78,7 @@ def render_file(
     episodes: list[Episode],
     out: Path,
     force: bool = False,
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     on_frame: Callable[[], None] | None = None,
 ) -> Path:
     """Write episodes to ``out``: ``.html`` (3-D, animated), ``.gif`` (MuJoCo frames) or ``.png`` (a strip).
@@ -77,7 +87,7 @@ def render_file(
         episodes: Episodes of one task, shown in sequence.
         out: The output file; its suffix picks the format.
         force: Overwrite an existing file.
-        camera: The view.
+        camera: The view (default: the episodes' own, :func:`~rbsl_lab.viz.animation.episodes_camera`).
         on_frame: Called after each MuJoCo frame of a GIF or PNG (progress; see :func:`frame_count`).
 
     Returns:

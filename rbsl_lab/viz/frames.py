@@ -1,7 +1,8 @@
 """Stored episodes through MuJoCo's own renderer: frames, a GIF and a PNG strip (for slides).
 
 Each frame is the stored ``qpos`` of one step, with the episode's goal and obstacle placed in
-the model, rendered offscreen (``MUJOCO_GL=egl``) from :data:`~rbsl_lab.viz.camera.FETCH_CAMERA`.
+the model, rendered offscreen (``MUJOCO_GL=egl``) from the episodes' own view
+(:func:`~rbsl_lab.viz.animation.episodes_camera`).
 The tested point's path so far is drawn into the scene as capsules coloured like the 3-D view's
 (:func:`~rbsl_lab.viz.animation.step_colours`), and the label is written along the bottom.
 """
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rbsl_lab.viz.animation import HOLD_SECONDS, step_colours
-from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
+from rbsl_lab.viz.camera import Camera
 from rbsl_lab.viz.episodes import Episode, apply_layout, layout_ids, task_dt, task_model
 
 #: Width of the drawn path, metres.
@@ -52,7 +53,7 @@ def _add_path(scene: mujoco.MjvScene, points: NDArray[np.float64], colours: NDAr
 
 def episode_frames(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     width: int = 480,
     height: int = 480,
     steps: dict[int, set[int]] | None = None,
@@ -61,7 +62,7 @@ def episode_frames(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         width: Frame width in pixels.
         height: Frame height in pixels.
         steps: Per episode number, the steps to render (default: all, ``0 .. T``).
@@ -74,6 +75,10 @@ def episode_frames(
     model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
     ids = layout_ids(model)
     data = mujoco.MjData(model)
+    if camera is None:
+        from rbsl_lab.viz.animation import episodes_camera
+
+        camera = episodes_camera(episodes)
     cam = _free_camera(camera)
     renderer = mujoco.Renderer(model, height=height, width=width)
     try:
@@ -118,7 +123,7 @@ def _step_text(ep: Episode, t: int) -> list[str]:
 
 def gif_bytes(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     size: int = 480,
     on_frame: Callable[[], None] | None = None,
 ) -> bytes:
@@ -126,7 +131,7 @@ def gif_bytes(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         size: Frame width and height in pixels.
         on_frame: Called after each rendered frame (progress).
     """
@@ -151,7 +156,7 @@ def strip_steps(episode: Episode, shots: int = 6) -> set[int]:
 
 def strip_png_bytes(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     size: int = 320,
     shots: int = 6,
     on_frame: Callable[[], None] | None = None,
@@ -160,7 +165,7 @@ def strip_png_bytes(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         size: Width and height of each shot in pixels.
         shots: Shots per episode.
         on_frame: Called after each rendered shot (progress).

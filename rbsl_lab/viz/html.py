@@ -68,6 +68,8 @@ body {{ margin: 0; overflow: hidden; background: linear-gradient(#eef1f5, #b8c0c
 #rbsl-legend {{ position: absolute; left: 10px; top: 10px; padding: 4px 8px; font: 12px sans-serif;
   background: rgba(255, 255, 255, 0.75); border-radius: 4px; pointer-events: none; }}
 .sw {{ display: inline-block; width: 18px; height: 4px; margin: 0 4px 2px 10px; vertical-align: middle; }}
+.dot {{ display: inline-block; width: 9px; height: 9px; border-radius: 50%; margin: 0 4px 1px 10px;
+  vertical-align: middle; }}
 </style>
 </head>
 <body>
@@ -130,7 +132,11 @@ def _legend(animation: Animation) -> str:
     if any(e.recovery is not None for e in animation.episodes):
         items.append(swatch(RECOVERY_COLOUR, "pi_r acted"))
     items.append(swatch(COST_COLOUR, "step cost"))
-    return "path of the tested point:" + "".join(items)
+    from rbsl_lab.viz.commands import MARKER_COLOUR
+
+    r, g, b = (MARKER_COLOUR >> 16) & 255, (MARKER_COLOUR >> 8) & 255, MARKER_COLOUR & 255
+    dot = f'<span class="dot" style="background: rgb({r}, {g}, {b})"></span>the point now'
+    return "path of the tested point, so far:" + "".join(items) + dot
 
 
 def standalone_html(
