@@ -76,11 +76,23 @@ def test_tradeoff_plot_and_plot_command(runs: Path, tmp_path: Path, capsys: pyte
 
     fig = figures.tradeoff(aggregate(collect(runs)))
     ours = {t.name: t for t in fig.data if t.marker.symbol is None}
-    assert ours["rbsl"].x == (1.5,) and ours["rbsl"].y == (0.6,)
-    assert ours["rbsl"].error_y.array == pytest.approx((0.1,))
-    assert ours["wgcsl"].x == (6.0,) and ours["wgcsl"].y == (0.4,)
+    assert ours["RbSL: our runs (filled)"].x == (1.5,) and ours["RbSL: our runs (filled)"].y == (0.6,)
+    assert ours["RbSL: our runs (filled)"].error_y.array == pytest.approx((0.1,))
+    assert ours["WGCSL: our runs (filled)"].x == (6.0,) and ours["WGCSL: our runs (filled)"].y == (0.4,)
     ref = paper_table()[("push", "0.5-0.5", "rbsl")]
-    assert any(t.x == (ref.cost,) and t.y == (ref.success,) for t in fig.data if t.marker.symbol == "circle-open")
+    opened = {t.name: t for t in fig.data if t.marker.symbol == "circle-open"}
+    assert opened["RbSL: the paper's Table I (open)"].x == (ref.cost,)
+    # the legend names what open and filled mean, and each algorithm's colour is on both of its entries
+    assert (
+        "filled: our runs" in fig.layout.legend.title.text
+        and "open: the paper's Table I" in fig.layout.legend.title.text
+    )
+    for algo in ("RbSL", "WGCSL"):
+        assert (
+            opened[f"{algo}: the paper's Table I (open)"].marker.color
+            == ours[f"{algo}: our runs (filled)"].marker.color
+        )
+    assert ours["RbSL: our runs (filled)"].marker.color != ours["WGCSL: our runs (filled)"].marker.color
 
     out = tmp_path / "figs"
     assert main(["plot", str(runs), "--out", str(out), "--no-png"]) == 0
@@ -193,3 +205,36 @@ def test_switching_timeline_shows_the_stored_steps() -> None:
     np.testing.assert_array_equal(by_name["step cost (c_t = 1)"].x, [7, 8])
     (limit,) = fig.layout.shapes
     assert limit.y0 == 0.95
+
+
+def _rendered(html: Path) -> str:
+    """The page's DOM after headless Chromium ran it (no network)."""
+    import shutil
+    import subprocess
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-headless-shell")
+    if chromium is None:
+        pytest.skip("no chromium")
+    cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--proxy-server=127.0.0.1:9",
+           "--virtual-time-budget=3000", "--dump-dom", html.as_uri()]  # fmt: skip
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=True).stdout
+
+
+def test_standalone_figures_work_copied_alone_and_follow_the_window(runs: Path, tmp_path: Path) -> None:
+    """Issue 24: a figure copied alone was a blank page (it loads plotly.min.js from its folder)."""
+    shared, alone = tmp_path / "shared", tmp_path / "alone"
+    assert main(["plot", str(runs), "--out", str(shared), "--no-png"]) == 0
+    assert main(["plot", str(runs), "--out", str(alone), "--no-png", "--standalone"]) == 0
+    assert sorted(p.name for p in alone.iterdir()) == ["curves_push_0.5-0.5.html", "tradeoff.html"]
+    for folder in (shared, alone):
+        copied = tmp_path / f"mail_{folder.name}"
+        copied.mkdir()
+        shutil_copy = __import__("shutil").copy2
+        shutil_copy(folder / "tradeoff.html", copied / "tradeoff.html")
+        dom = _rendered(copied / "tradeoff.html")
+        drawn = "main-svg" in dom  # plotly drew its SVG
+        assert drawn == (folder is alone), folder
+    html = (alone / "tradeoff.html").read_text()
+    assert '<script charset="utf-8" src="plotly.min.js"></script>' not in html and "<script src=" not in html
+    assert '"responsive": true' in html and "height:92vh; width:100%;" in html
+    assert '"height":450' not in html and '"width":600' not in html  # the PNG's fixed size stays out of the page

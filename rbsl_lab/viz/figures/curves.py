@@ -136,7 +136,7 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    from rbsl_lab.results import TASK_TITLES, paper_table
+    from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, paper_table
 
     tasks = [t for t in TASK_TITLES if any(c.task == t for c in cells)]
     fig = make_subplots(rows=1, cols=max(len(tasks), 1), subplot_titles=[TASK_TITLES[t] for t in tasks])
@@ -146,7 +146,8 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
         several_mixes = len({c.mix for c in cells if c.task == task}) > 1
         for c in (c for c in cells if c.task == task):
             colour = ALGO_COLOURS.get(c.algo, "#444444")
-            label = c.algo if c.variant == "paper" else f"{c.algo} ({c.variant})"
+            name = PAPER_NAMES.get(c.algo, c.algo) + ("" if c.variant == "paper" else f" ({c.variant})")
+            label = f"{name}: our runs (filled)"
             fig.add_trace(
                 go.Scatter(
                     x=[c.cost_mean],
@@ -158,10 +159,10 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
                     textposition="top center",
                     marker={"color": colour, "size": 11},
                     name=label,
-                    legendgroup=label,
+                    legendgroup=name,
                     showlegend=label not in shown,
                     hovertemplate=(
-                        f"{label} {c.mix}, {len(c.seeds)} seed(s)<br>success %{{y:.3f}}<br>cost return %{{x:.2f}}"
+                        f"{name} {c.mix}, {len(c.seeds)} seed(s)<br>success %{{y:.3f}}<br>cost return %{{x:.2f}}"
                         "<extra></extra>"
                     ),
                 ),
@@ -170,22 +171,23 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
             )
             shown.add(label)
             ref = reference.get((c.task, c.mix, c.algo))
-            if ref is not None:
+            if ref is not None and c.variant == "paper":
+                ref_label = f"{name}: the paper's Table I (open)"
                 fig.add_trace(
                     go.Scatter(
                         x=[ref.cost],
                         y=[ref.success],
                         mode="markers",
-                        marker={"color": colour, "size": 11, "symbol": "circle-open"},
-                        name="paper's Table I (open)",
-                        legendgroup="paper",
-                        showlegend="paper" not in shown,
-                        hovertemplate=f"paper {label} {c.mix}<br>success %{{y:.3f}}<br>cost %{{x:.2f}}<extra></extra>",
+                        marker={"color": colour, "size": 11, "symbol": "circle-open", "line": {"width": 2}},
+                        name=ref_label,
+                        legendgroup=name,
+                        showlegend=ref_label not in shown,
+                        hovertemplate=f"paper {name} {c.mix}<br>success %{{y:.3f}}<br>cost %{{x:.2f}}<extra></extra>",
                     ),
                     row=1,
                     col=col,
                 )
-                shown.add("paper")
+                shown.add(ref_label)
     fig.update_xaxes(title_text="cost return (violating steps per episode)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
     mixes = sorted({c.mix for c in cells})
@@ -194,6 +196,11 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
         template="plotly_white",
         width=max(600, 420 * len(tasks)),
         height=450,
+        legend={
+            "title": {
+                "text": "colour: algorithm<br>filled: our runs<br>(mean ± std over seeds)<br>open: the paper's Table I"
+            }
+        },
     )
     return fig
 

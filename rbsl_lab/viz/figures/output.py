@@ -11,10 +11,34 @@ if TYPE_CHECKING:
     import plotly.graph_objects as go
 
 
+def responsive_html(fig: go.Figure, div_id: str, plotlyjs: str | bool = True) -> str:
+    """A figure's page whose plot follows the window (no fixed pixel width or height).
+
+    The layout's ``width`` and ``height`` (kept for the PNG) are dropped and plotly's
+    ``responsive`` option set, so the plot fills the window's width and most of its height and
+    resizes with it; a small window stays readable instead of cutting a 1680-pixel figure.
+    """
+    import plotly.graph_objects as go
+
+    page = go.Figure(fig)
+    page.update_layout(width=None, height=None, autosize=True)
+    html: str = page.to_html(
+        include_plotlyjs=plotlyjs,
+        full_html=True,
+        div_id=div_id,
+        config={"responsive": True},
+        default_width="100%",
+        default_height="92vh",
+    )
+    return html
+
+
 def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bool = True) -> list[Path]:
-    """Write ``out`` (``.html``) and, where kaleido finds a Chromium, ``out`` with ``.png``.
+    """Write ``out`` (``.html``, responsive) and, where kaleido finds a Chromium, ``out`` with ``.png``.
 
     The HTML is the same bytes each time for the same figure (its div id comes from the name).
+    A page written with ``plotlyjs="directory"`` loads ``plotly.min.js`` from its folder: copied
+    alone it shows nothing (:func:`plot_runs` with ``standalone=True`` inlines it instead).
 
     Args:
         fig: The figure.
@@ -29,7 +53,7 @@ def write_figure(fig: go.Figure, out: Path, plotlyjs: str | bool = True, png: bo
     from rbsl_lab.paths import atomic_write_bytes
 
     # a div id of the file's own name, not plotly's random one: the same figure, the same bytes
-    html = fig.to_html(include_plotlyjs=plotlyjs, full_html=True, div_id=f"rbsl-{out.stem}")
+    html = responsive_html(fig, f"rbsl-{out.stem}", plotlyjs)
     atomic_write_bytes(out, html.encode("utf-8"))
     if plotlyjs == "directory" and not (out.parent / "plotly.min.js").exists():
         from plotly.offline import get_plotlyjs
@@ -62,17 +86,19 @@ def png_available() -> bool:
     return False
 
 
-def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> list[Path]:
+def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True, standalone: bool = False) -> list[Path]:
     """Learning curves of every cell below ``root`` and the trade-off plot of all cells, into ``out``.
 
     Writes ``curves_<task>_<mix>.html`` per (task, mixture) cell and ``tradeoff.html``, sharing
-    one ``plotly.min.js`` beside them (offline), plus PNGs where :func:`png_available`.
+    one ``plotly.min.js`` beside them (offline), plus PNGs where :func:`png_available`; with
+    ``standalone`` each file inlines plotly.js instead (~4.7 MB each), so one copied alone works.
 
     Args:
         root: A folder holding finished run directories (``summary.json``), e.g. a sweep's.
         out: The output folder (created).
         which: ``"final"`` or ``"best"`` evaluation for the trade-off plot.
         png: Also write PNGs where possible.
+        standalone: Inline plotly.js in every file (no shared ``plotly.min.js``).
 
     Returns:
         The files written.
@@ -96,8 +122,9 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
     for r in rows:
         cells.setdefault((r["task"], r["mix"]), []).append(Path(r["run_dir"]))
     written: list[Path] = []
+    js: str | bool = True if standalone else "directory"
     for (task, mix), dirs in sorted(cells.items()):
         fig = learning_curves(curve_stats(dirs), title=f"{task} {mix}: learning curves (mean +- std over seeds)")
-        written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs="directory", png=png)
-    written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs="directory", png=png)
+        written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs=js, png=png)
+    written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs=js, png=png)
     return written
