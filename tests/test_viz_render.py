@@ -346,3 +346,17 @@ def test_the_default_view_frames_the_table_and_looks_across_start_to_goal(task: 
         start, goal = _pixel(cam, e.point[0]), _pixel(cam, e.goal)
         if np.linalg.norm(e.goal[:2] - e.point[0][:2]) > 0.1:  # across the line: start and goal apart sideways
             assert abs(goal[0] - start[0]) > 0.8 * abs(goal[1] - start[1])
+
+
+def test_gif_captions_are_one_line_and_readable_below_full_size(run_dir: Path) -> None:
+    """Issue 24: ~9-pixel captions wrapped over lines were unreadable once a GIF was scaled down."""
+    from rbsl_lab.viz.frames import _labelled, _step_text
+
+    (ep,) = run_episodes(run_dir, "final", [0])
+    text = _step_text(ep, 3)
+    assert "\n" not in text and "step 3/50" in text and ("pi_r acts" in text or "pi_g acts" in text)
+    img = np.asarray(_labelled(np.zeros((480, 480, 3), np.uint8), text))
+    band = np.flatnonzero(img[:, 0, 0] == 255)  # the rows of the white caption band (its left margin)
+    assert 20 <= len(band) <= 40 and band[-1] == 479  # one line of ~19-pixel text at the bottom
+    ink = np.flatnonzero((img[band[0] :, :, 0] < 128).any(axis=1))
+    assert ink[-1] - ink[0] >= 12  # letters at least 12 pixels tall (half size: 6, as the old full size was 9)

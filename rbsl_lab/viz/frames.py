@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import io
 import os
-import textwrap
 from collections.abc import Callable, Iterator
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -97,28 +97,50 @@ def episode_frames(
         renderer.close()
 
 
-def _labelled(frame: NDArray[np.uint8], lines: list[str]) -> object:
+#: Caption height as a share of the frame's height (~19 px on a 480-pixel GIF).
+CAPTION_SHARE = 0.04
+
+
+def _caption_font(text: str, width: int, height: int) -> object:
+    """PIL's scalable default font, at most :data:`CAPTION_SHARE` of ``height`` tall, that fits ``text`` on one line."""
+    from PIL import ImageFont
+
+    size = max(10, round(height * CAPTION_SHARE))
+    while True:
+        font = ImageFont.load_default(size=size)
+        if size <= 10 or font.getlength(text) <= width - 10:
+            return font
+        size -= 1
+
+
+def _labelled(frame: NDArray[np.uint8], text: str) -> object:
+    """The frame with ``text`` on one line along the bottom, on a white band (readable when scaled down)."""
     from PIL import Image, ImageDraw
 
     img = Image.fromarray(frame)
     draw = ImageDraw.Draw(img)
-    lines = [part for line in lines for part in textwrap.wrap(line, max(img.width // 6, 10))]
-    h = 4 + 13 * len(lines)
+    font: Any = _caption_font(text, img.width, img.height)
+    _, top, _, bottom = draw.textbbox((0, 0), text, font=font)
+    h = bottom - top + 8
     draw.rectangle([0, img.height - h, img.width, img.height], fill=(255, 255, 255))
-    for i, text in enumerate(lines):
-        draw.text((4, img.height - h + 2 + 13 * i), text, fill=(0, 0, 0))
+    draw.text((5, img.height - h + 4 - top), text, fill=(0, 0, 0), font=font)
     return img
 
 
-def _step_text(ep: Episode, t: int) -> list[str]:
-    """The footer: the episode's label, then the step, the acting policy and the step's cost."""
-    parts = [f"step {t}/{ep.steps}"]
+def _step_text(ep: Episode, t: int) -> str:
+    """The caption, one line: the episode and its outcome, the step, the acting policy and the step's cost.
+
+    (The episode's full label, with its source and cost return, is the 3-D page's; a GIF shown
+    on a slide needs a short line at a size that stays readable.)
+    """
+    source = "data" if ep.from_dataset else "eval"
+    parts = [f"{source} ep {ep.index}: {'success' if ep.success else 'failure'}", f"step {t}/{ep.steps}"]
     if t < ep.steps:
         if ep.recovery is not None:
             parts.append("pi_r acts" if ep.recovery[t] else "pi_g acts")
         if ep.cost[t] > 0.5:
             parts.append("cost 1")
-    return [ep.label, "  |  ".join(parts)]
+    return " | ".join(parts)
 
 
 def gif_bytes(
