@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -118,9 +120,92 @@ if TYPE_CHECKING:
     Subparsers = argparse._SubParsersAction[Parser]
 
 
+def _clock(seconds: float) -> str:
+    seconds = max(0, round(seconds))
+    h, rest = divmod(seconds, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
+class PlainProgress:
+    """Progress as plain lines (for a log, where a tqdm bar prints nothing): one every ``every`` seconds.
+
+    Each line says what runs, how far it is and about how long is left, e.g.
+    ``rbsl-lab: tour: 24/160 ep (15%), 0:42 elapsed, about 3:58 left``; a first line when the
+    work starts and a last one when it is complete.
+
+    Args:
+        total: Units of work.
+        desc: What runs.
+        unit: The unit's name.
+        every: Seconds between lines.
+        stream: Where the lines go (default: stderr).
+        clock: Seconds, monotonic (for tests).
+    """
+
+    def __init__(
+        self,
+        total: int,
+        desc: str,
+        unit: str,
+        every: float = 10.0,
+        stream: Any = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.total, self.desc, self.unit, self.every = total, desc, unit, every
+        self.stream = stream if stream is not None else sys.stderr
+        self.clock = clock
+        self.n = 0
+        self.start = self.clock()
+        self.last = self.start
+        self._line(f"started, {total:,} {unit} to go")
+
+    def _line(self, text: str) -> None:
+        print(f"rbsl-lab: {self.desc}: {text}", file=self.stream, flush=True)
+
+    def set(self, n: int) -> None:
+        """The work done so far is ``n`` units; a line if ``every`` seconds passed or the work is complete."""
+        self.n = min(n, self.total)
+        now = self.clock()
+        if self.n >= self.total or now - self.last >= self.every:
+            self.last = now
+            elapsed = now - self.start
+            share = self.n / self.total if self.total else 1.0
+            if self.n >= self.total:
+                self._line(f"{self.n:,}/{self.total:,} {self.unit} (100%), done in {_clock(elapsed)}")
+                return
+            left = f"about {_clock(elapsed * (1 - share) / share)} left" if self.n else "time left not known yet"
+            self._line(f"{self.n:,}/{self.total:,} {self.unit} ({100 * share:.0f}%), {_clock(elapsed)} elapsed, {left}")
+
+    def update(self, n: int = 1) -> None:
+        """``n`` more units done."""
+        self.set(self.n + n)
+
+
 @contextmanager
-def cycle_bar(total: int, desc: str) -> Iterator[Callable[[int, dict[str, float]], None]]:
-    """A tqdm bar over training cycles; yields the ``on_cycle(cycle, metrics)`` callback to pass on."""
+def progress(total: int, desc: str, unit: str, plain_every: float = 10.0) -> Iterator[Callable[..., None]]:
+    """A tqdm bar on a terminal, else :class:`PlainProgress` lines; yields ``update(n=1)``."""
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        with tqdm(total=total, desc=desc, unit=unit) as bar:
+            yield bar.update
+    else:
+        yield PlainProgress(total, desc, unit, plain_every).update
+
+
+@contextmanager
+def cycle_bar(
+    total: int, desc: str, plain_every: float | None = None
+) -> Iterator[Callable[[int, dict[str, float]], None]]:
+    """A tqdm bar over training cycles; yields the ``on_cycle(cycle, metrics)`` callback to pass on.
+
+    With ``plain_every`` and stderr not a terminal (a log), plain :class:`PlainProgress` lines
+    instead (tqdm prints nothing there).
+    """
+    if plain_every is not None and not sys.stderr.isatty():
+        plain = PlainProgress(total, desc, "cycles", plain_every)
+        yield lambda cycle, metrics: plain.set(cycle)
+        return
     from tqdm import tqdm
 
     with tqdm(total=total, desc=desc, unit="cycle", disable=None) as bar:

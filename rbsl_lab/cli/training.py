@@ -14,6 +14,7 @@ from rbsl_lab.cli.common import (
     episodes_int,
     parse_overrides,
     print_summary,
+    progress,
     seed_int,
     seed_list,
     split_list,
@@ -196,8 +197,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from rbsl_lab.algos.config import resolve_config
     from rbsl_lab.results import aggregate, collect, format_table
     from rbsl_lab.tour import format_rows, tour_task
@@ -205,10 +204,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     print("1. The four tasks: the scripted cost-blind expert and the random policy")
     rows = []
-    with tqdm(total=4 * 2 * args.tour_episodes, desc="tour", unit="ep", disable=None) as bar:
+    with progress(4 * 2 * args.tour_episodes, "tour", "episodes") as update:  # plain lines into a log
         for name in ("reach", "push", "pickandplace", "slide"):
             for policy in ("expert", "random"):
-                rows.append(tour_task(name, policy, args.tour_episodes, 0, on_episode=bar.update))
+                rows.append(tour_task(name, policy, args.tour_episodes, 0, on_episode=update))
     print(format_rows(rows))
     print(f"\n2. WGCSL and RbSL on {args.task} {args.mix} (tiny preset, seed {args.seed}), shipped data")
     root = Path(args.out)
@@ -218,7 +217,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         if (run_dir / "summary.json").exists():
             print(f"{run_dir}: finished earlier, reusing it")
             continue
-        with cycle_bar(cfg.cycles, algo) as on_cycle:
+        with cycle_bar(cfg.cycles, f"training {algo}", plain_every=10.0) as on_cycle:
             if (run_dir / "config.json").exists():
                 resume(run_dir, on_cycle=on_cycle)
             else:
