@@ -136,15 +136,18 @@ def episodes_camera(episodes: list[Episode] | tuple[Episode, ...], aspect: float
     """The view of some episodes of one task: the table, the paths and the goals in frame, from the side.
 
     It looks across the first episode's line from start to goal (:func:`~rbsl_lab.viz.camera.side_azimuth`),
-    so the obstacle shows between them, and fits the table top, every tested point, goal and
-    obstacle (:func:`~rbsl_lab.viz.camera.frame_points`).
+    so the obstacle shows between them, and fits the table top, every goal and obstacle and the
+    tested points (each clipped to 10 cm around the table and 45 cm above it)
+    (:func:`~rbsl_lab.viz.camera.frame_points`).
     """
     if not episodes:
         raise EpisodeError("no episode to frame")
     cx, cy, hx, hy, z = TABLE_TOP
     table = np.array([[cx + sx * hx, cy + sy * hy, z] for sx in (-1, 1) for sy in (-1, 1)])
+    lo, hi = np.array([cx - hx - 0.1, cy - hy - 0.1, z - 0.05]), np.array([cx + hx + 0.1, cy + hy + 0.1, z + 0.45])
     points = [table]
     for e in episodes:
-        points += [e.point, e.goal[None], e.obstacle[None] + np.array([[0.0, 0.0, 0.05]])]
+        # the path where it stays over the table (an untrained arm that wanders off would shrink the work area)
+        points += [np.clip(e.point, lo, hi), e.goal[None], e.obstacle[None] + np.array([[0.0, 0.0, 0.05]])]
     first = episodes[0]
     return frame_points(np.concatenate(points), side_azimuth(first.point[0], first.goal), aspect=aspect)
