@@ -1535,6 +1535,16 @@ def listing_folder(*names: str) -> Setup:
     return run
 
 
+def cut_tail(rel: str, nbytes: int) -> Setup:
+    """``rel`` without its last ``nbytes`` bytes (a last line cut short)."""
+
+    def run(ws: Path) -> None:
+        path = ws / rel
+        path.write_bytes(path.read_bytes()[:-nbytes])
+
+    return run
+
+
 _EXPORT = ("datasets", "export", "{ws}/data/reach_expert.npz", "--format", "minari", "--out", "{ws}/mx")
 _IMPORT = ("datasets", "import", "{ws}/mroot", "--format", "minari", "--id", MINARI_ID, "--out", "{ws}/back.npz")
 _FINAL = "run/evals/final.npz"
@@ -1639,6 +1649,9 @@ CASES += [
          bad_copy("hi", {"success_rate": "high"})),
     Case("make-random-noise", ("datasets", "make", "--task", "reach", "--policy", "random", "--episodes", "2",
                                "--noise", "0.9", "--out", "{ws}/n.npz"), "--policy random takes none"),
+    # curve: a finished run whose final evaluation line was cut
+    Case("curve-final-cut", ("curve", "{ws}/run"), "its final evaluation line is missing or cut",
+         cut_tail("run/metrics.jsonl", 40)),
     # tour
     Case("tour-tasks-empty", ("tour", "--tasks", ","), "--tasks names no task"),
     Case("tour-mujoco-gl", ("tour", "--tasks", "reach", "--episodes", "1"), "MUJOCO_GL='nonsense' is not",

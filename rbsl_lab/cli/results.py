@@ -30,9 +30,16 @@ def _cmd_table(args: argparse.Namespace) -> int:
 
 def _cmd_curve(args: argparse.Namespace) -> int:
     from rbsl_lab.results import format_curve, learning_curve
+    from rbsl_lab.runs import RunDirError
 
-    blocks = [format_curve(Path(d), learning_curve(Path(d))) for d in args.run_dirs]
-    print("\n\n".join(blocks))
+    curves = [(Path(d), learning_curve(Path(d))) for d in args.run_dirs]  # every run read before printing
+    for run_dir, points in curves:
+        if (run_dir / "summary.json").exists() and not any(p["kind"] == "final" for p in points):
+            raise RunDirError(
+                f"{run_dir / 'metrics.jsonl'}: the run finished but its final evaluation line is missing or cut "
+                "(a damaged log; summary.json still holds the final evaluation)"
+            )
+    print("\n\n".join(format_curve(run_dir, points) for run_dir, points in curves))
     return 0
 
 
