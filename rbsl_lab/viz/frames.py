@@ -1,7 +1,8 @@
 """Stored episodes through MuJoCo's own renderer: frames, a GIF and a PNG strip (for slides).
 
 Each frame is the stored ``qpos`` of one step, with the episode's goal and obstacle placed in
-the model, rendered offscreen (``MUJOCO_GL=egl``) from :data:`~rbsl_lab.viz.camera.FETCH_CAMERA`.
+the model, rendered offscreen (``MUJOCO_GL=egl``) from the episodes' own view
+(:func:`~rbsl_lab.viz.animation.episodes_camera`).
 The tested point's path so far is drawn into the scene as capsules coloured like the 3-D view's
 (:func:`~rbsl_lab.viz.animation.step_colours`), and the label is written along the bottom.
 """
@@ -10,8 +11,8 @@ from __future__ import annotations
 
 import io
 import os
-import textwrap
 from collections.abc import Callable, Iterator
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -20,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rbsl_lab.viz.animation import HOLD_SECONDS, step_colours
-from rbsl_lab.viz.camera import FETCH_CAMERA, Camera
+from rbsl_lab.viz.camera import Camera
 from rbsl_lab.viz.episodes import Episode, apply_layout, layout_ids, task_dt, task_model
 
 #: Width of the drawn path, metres.
@@ -52,7 +53,7 @@ def _add_path(scene: mujoco.MjvScene, points: NDArray[np.float64], colours: NDAr
 
 def episode_frames(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     width: int = 480,
     height: int = 480,
     steps: dict[int, set[int]] | None = None,
@@ -61,7 +62,7 @@ def episode_frames(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         width: Frame width in pixels.
         height: Frame height in pixels.
         steps: Per episode number, the steps to render (default: all, ``0 .. T``).
@@ -74,6 +75,10 @@ def episode_frames(
     model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
     ids = layout_ids(model)
     data = mujoco.MjData(model)
+    if camera is None:
+        from rbsl_lab.viz.animation import episodes_camera
+
+        camera = episodes_camera(episodes)
     cam = _free_camera(camera)
     renderer = mujoco.Renderer(model, height=height, width=width)
     try:
@@ -92,33 +97,55 @@ def episode_frames(
         renderer.close()
 
 
-def _labelled(frame: NDArray[np.uint8], lines: list[str]) -> object:
+#: Caption height as a share of the frame's height (~19 px on a 480-pixel GIF).
+CAPTION_SHARE = 0.04
+
+
+def _caption_font(text: str, width: int, height: int) -> object:
+    """PIL's scalable default font, at most :data:`CAPTION_SHARE` of ``height`` tall, that fits ``text`` on one line."""
+    from PIL import ImageFont
+
+    size = max(10, round(height * CAPTION_SHARE))
+    while True:
+        font = ImageFont.load_default(size=size)
+        if size <= 10 or font.getlength(text) <= width - 10:
+            return font
+        size -= 1
+
+
+def _labelled(frame: NDArray[np.uint8], text: str) -> object:
+    """The frame with ``text`` on one line along the bottom, on a white band (readable when scaled down)."""
     from PIL import Image, ImageDraw
 
     img = Image.fromarray(frame)
     draw = ImageDraw.Draw(img)
-    lines = [part for line in lines for part in textwrap.wrap(line, max(img.width // 6, 10))]
-    h = 4 + 13 * len(lines)
+    font: Any = _caption_font(text, img.width, img.height)
+    _, top, _, bottom = draw.textbbox((0, 0), text, font=font)
+    h = bottom - top + 8
     draw.rectangle([0, img.height - h, img.width, img.height], fill=(255, 255, 255))
-    for i, text in enumerate(lines):
-        draw.text((4, img.height - h + 2 + 13 * i), text, fill=(0, 0, 0))
+    draw.text((5, img.height - h + 4 - top), text, fill=(0, 0, 0), font=font)
     return img
 
 
-def _step_text(ep: Episode, t: int) -> list[str]:
-    """The footer: the episode's label, then the step, the acting policy and the step's cost."""
-    parts = [f"step {t}/{ep.steps}"]
+def _step_text(ep: Episode, t: int) -> str:
+    """The caption, one line: the episode and its outcome, the step, the acting policy and the step's cost.
+
+    (The episode's full label, with its source and cost return, is the 3-D page's; a GIF shown
+    on a slide needs a short line at a size that stays readable.)
+    """
+    source = "data" if ep.from_dataset else "eval"
+    parts = [f"{source} ep {ep.index}: {'success' if ep.success else 'failure'}", f"step {t}/{ep.steps}"]
     if t < ep.steps:
         if ep.recovery is not None:
             parts.append("pi_r acts" if ep.recovery[t] else "pi_g acts")
         if ep.cost[t] > 0.5:
             parts.append("cost 1")
-    return [ep.label, "  |  ".join(parts)]
+    return " | ".join(parts)
 
 
 def gif_bytes(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     size: int = 480,
     on_frame: Callable[[], None] | None = None,
 ) -> bytes:
@@ -126,7 +153,7 @@ def gif_bytes(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         size: Frame width and height in pixels.
         on_frame: Called after each rendered frame (progress).
     """
@@ -151,7 +178,7 @@ def strip_steps(episode: Episode, shots: int = 6) -> set[int]:
 
 def strip_png_bytes(
     episodes: list[Episode],
-    camera: Camera = FETCH_CAMERA,
+    camera: Camera | None = None,
     size: int = 320,
     shots: int = 6,
     on_frame: Callable[[], None] | None = None,
@@ -160,7 +187,7 @@ def strip_png_bytes(
 
     Args:
         episodes: Episodes of one task.
-        camera: The view.
+        camera: The view (default: :func:`~rbsl_lab.viz.animation.episodes_camera` of the episodes).
         size: Width and height of each shot in pixels.
         shots: Shots per episode.
         on_frame: Called after each rendered shot (progress).
