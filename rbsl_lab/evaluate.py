@@ -7,8 +7,10 @@ side with one batched policy call per step.
 Reported (metric names of :mod:`rbsl_lab.runs`): success rate (``is_success`` at the last step),
 discounted return ``sum_t gamma^t r_t`` (0/1 rewards: the release's ``sum gamma^t (r + 1)``),
 cost return (violating steps per episode, undiscounted as in Table I), the share of episodes
-with a violation, the share of the start-to-goal distance covered (:func:`goal_progress`), the
-share of steps where the recovery policy acted, and mean Q_C.
+with a violation (both of these on the paper's box and on the release's, computed from the same
+episodes' stored positions by :func:`box_costs`: one rollout, two numbers), the share of the
+start-to-goal distance covered (:func:`goal_progress`), the share of steps where the recovery
+policy acted, and mean Q_C.
 
 Every episode is kept (``qpos`` per step, goal, obstacle, cost, reward, which policy acted,
 Q_C), so pictures and tables never re-simulate.
@@ -25,7 +27,8 @@ import torch
 from numpy.typing import NDArray
 
 from rbsl_lab.algos.agent import Agent
-from rbsl_lab.envs.tasks import HORIZON, SUCCESS_DISTANCE, get_task
+from rbsl_lab.envs.cost import COST_VARIANTS, CostBox, compute_cost
+from rbsl_lab.envs.tasks import HORIZON, SUCCESS_DISTANCE, TaskSpec, get_task
 
 #: Base of the evaluation seeds, shared by every run.
 EVAL_SEED = 20_231_101
@@ -54,8 +57,10 @@ class Evaluation:
     Attributes:
         metrics: ``eval/...`` figures (see the module docstring).
         episodes: Per-episode arrays: ``qpos (E, T+1, nq)``, ``ag (E, T+1, 3)``, ``goal (E, 3)``,
-            ``obstacle (E, 3)``, ``cost (E, T)``, ``reward (E, T)``, ``recovery (E, T)``,
-            ``q_c (E, T)``, ``success (E,)``, ``seed (E,)``.
+            ``obstacle (E, 3)``, ``cost (E, T)`` (the environment's box), ``cost_paper (E, T)``
+            and ``cost_release (E, T)`` (each box, from ``ag``, ``goal`` and ``obstacle``),
+            ``reward (E, T)``, ``recovery (E, T)``, ``q_c (E, T)``, ``success (E,)``,
+            ``seed (E,)``.
     """
 
     metrics: dict[str, float]
@@ -79,7 +84,8 @@ def evaluate(
         task: Short task name.
         episodes: Number of episodes.
         gamma: Discount of the reported discounted return.
-        cost_box: The cost region used for the cost figures.
+        cost_box: The environment's cost region (``eval/cost_return``, ``episodes["cost"]``);
+            the figures of both boxes are reported whichever it is.
         use_recovery: RbSL only: allow switching to pi_r (false: pi_g alone, for ablations).
         batch_envs: Environments stepped together.
         on_episodes: Called with the number of episodes just finished (progress).
@@ -98,19 +104,49 @@ def evaluate(
             on_episodes(len(idx))
     agent.train()
     ep = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    for box, cost in box_costs(spec, ep["ag"], ep["goal"], ep["obstacle"]).items():
+        ep[f"cost_{box}"] = cost
     discount = gamma ** np.arange(HORIZON)
     cost_return = ep["cost"].sum(1)
+    per_box = {box: ep[f"cost_{box}"].sum(1) for box in COST_VARIANTS}
     metrics = {
         "eval/success": float(ep["success"].mean()),
         "eval/discounted_return": float((ep["reward"] * discount).sum(1).mean()),
         "eval/cost_return": float(cost_return.mean()),
         "eval/violation_share": float((cost_return > 0).mean()),
+        **{f"eval/cost_return_{box}": float(c.mean()) for box, c in per_box.items()},
+        **{f"eval/violation_share_{box}": float((c > 0).mean()) for box, c in per_box.items()},
         "eval/goal_progress": float(goal_progress(ep["ag"], ep["goal"]).mean()),
         "eval/recovery_frac": float(ep["recovery"].mean()),
         "eval/q_c_mean": float(ep["q_c"].mean()),
         "eval/episodes": float(episodes),
     }
     return Evaluation(metrics=metrics, episodes=ep)
+
+
+def box_costs(
+    spec: TaskSpec, ag: NDArray[Any], goal: NDArray[Any], obstacle: NDArray[Any]
+) -> dict[str, NDArray[np.float32]]:
+    """Each box's per-step cost of stored episodes, ``box -> (E, T)`` float32 (0 or 1).
+
+    Step ``t``'s cost is that of the state it reached, ``ag[:, t + 1]``, as the environment's
+    ``info["cost"]``; the obstacle stays where the reset put it (``obstacle``), so the stored
+    positions are all either box needs.
+
+    Args:
+        spec: The task.
+        ag: Achieved goals (the tested point) ``(E, T + 1, 3)``.
+        goal: Desired goals ``(E, 3)`` (the release's box ignores points at the goal).
+        obstacle: Obstacle centres ``(E, 3)``.
+    """
+    reached = ag[:, 1:].astype(np.float64)
+    return {
+        box: compute_cost(
+            reached, obstacle.astype(np.float64)[:, None, :], goal.astype(np.float64)[:, None, :],
+            CostBox.for_task(spec, box),
+        )
+        for box in COST_VARIANTS
+    }  # fmt: skip
 
 
 def goal_progress(ag: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float64]:

@@ -49,6 +49,10 @@ the gradient updates so far):
 ``eval/discounted_return`` mean sum_t gamma^t r_t
 ``eval/cost_return``     mean violating steps per episode (Table I's cost return)
 ``eval/violation_share`` share of episodes with a violation
+``eval/cost_return_paper`` the cost return on the paper's box (section V-A), from the stored positions
+``eval/cost_return_release`` the same episodes on the release's box (the box of the paper's Table I)
+``eval/violation_share_paper`` share of episodes with a violation on the paper's box
+``eval/violation_share_release`` the same on the release's box
 ``eval/goal_progress``   mean share of the start-to-goal distance covered (1 = on the goal)
 ``eval/recovery_frac``   share of steps where pi_r acted (RbSL; ``switch/recovery_frac``)
 ``eval/q_c_mean``        mean Q_C(s, pi_g(s, g), g) along the episodes
@@ -98,6 +102,10 @@ METRIC_KEYS: tuple[str, ...] = (
     "eval/discounted_return",
     "eval/cost_return",
     "eval/violation_share",
+    "eval/cost_return_paper",
+    "eval/cost_return_release",
+    "eval/violation_share_paper",
+    "eval/violation_share_release",
     "eval/goal_progress",
     "eval/recovery_frac",
     "eval/q_c_mean",

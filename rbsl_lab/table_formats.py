@@ -3,8 +3,11 @@
 Used by ``rbsl-lab table --format`` and by the terminal app's summary screen and its exports.
 The numbers come from ``rbsl_lab.results`` (``collect``,
 ``aggregate``, ``paper_table``): mean +- population std over seeds of the final (or best)
-evaluation, the paper's numbers beside. Within each (task, mixture) block the best success and
-the lowest cost return are marked.
+evaluation, the paper's numbers beside. Cells group runs of one identity
+(:func:`rbsl_lab.algos.config.run_identity`); each shows its preset, and a note under the table
+lists its non-default fields. Costs are on one box (``cost_box``: the paper's by default) with
+the other box beside. Within each block of comparable cells (task, mixture, preset and
+overrides) the best success and the lowest cost return are marked.
 """
 
 from __future__ import annotations
@@ -16,11 +19,34 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, Cell, PaperCell, aggregate, collect, format_table, paper_table
+from rbsl_lab.results import (
+    PAPER_NAMES,
+    TASK_TITLES,
+    Cell,
+    PaperCell,
+    aggregate,
+    box_line,
+    collect,
+    config_marks,
+    filter_rows,
+    format_table,
+    other_box,
+    paper_table,
+    read_run_config,
+    spread,
+)
 
-HEADERS: tuple[str, ...] = (
-    "task", "mix", "algo", "variant", "seeds", "success", "cost return", "pi_r share", "paper succ.", "paper cost",
-)  # fmt: skip
+
+def headers(box: str = "paper") -> tuple[str, ...]:
+    """The column names of :meth:`SummaryRow.texts` for costs on ``box``."""
+    return (
+        "task", "mix", "algo", "variant", "config", "seeds", "success", f"cost ({box} box)",
+        f"cost ({other_box(box)} box)", "pi_r share", "paper succ.", "paper cost",
+    )  # fmt: skip
+
+
+#: :func:`headers` of the paper's box (the default).
+HEADERS: tuple[str, ...] = headers("paper")
 
 
 @dataclass(frozen=True)
@@ -30,31 +56,46 @@ class SummaryRow:
     Attributes:
         cell: Our numbers.
         paper: The paper's (``None`` where the paper has no such cell, e.g. the release variant).
-        best_success: Highest mean success of its (task, mixture) block (ties all marked; a block
-            of one cell marks nothing).
+        best_success: Highest mean success of its block: the cells of one task, mixture, preset
+            and overrides (ties all marked; a block of one cell marks nothing).
         lowest_cost: Lowest mean cost return of its block.
+        config: The cell's preset, with its note number where it has overrides
+            (:func:`rbsl_lab.results.config_marks`).
     """
 
     cell: Cell
     paper: PaperCell | None
     best_success: bool
     lowest_cost: bool
+    config: str = ""
 
     def texts(self) -> tuple[str, ...]:
-        """The row as display strings (marks not included)."""
+        """The row as display strings (marks not included), in :func:`headers`' order.
+
+        One seed shows its number alone (no spread); a cost not measured on a box shows ``-``.
+        """
         c, p = self.cell, self.paper
+        n = len(c.seeds)
         return (
             TASK_TITLES.get(c.task, c.task),
             c.mix,
             PAPER_NAMES.get(c.algo, c.algo),
             c.variant,
-            str(len(c.seeds)),
-            f"{c.success_mean:.3f} ± {c.success_std:.3f}",
-            f"{c.cost_mean:.2f} ± {c.cost_std:.2f}",
+            self.config or c.config_label,
+            str(n),
+            spread(c.success_mean, c.success_std, n, 3, " ± "),
+            spread(c.cost_mean, c.cost_std, n, 2, " ± "),
+            spread(c.other_cost_mean, c.other_cost_std, n, 2, " ± "),
             f"{c.recovery_frac:.3f}" if c.algo == "rbsl" else "-",
             f"{p.success:.3f}" if p else "-",
             f"{p.cost:.3f} ± {p.cost_std:.3f}" if p else "-",
         )
+
+    @property
+    def block(self) -> tuple[str, str, str, str]:
+        """The cells this one is compared with for the marks: task, mixture, preset, overrides."""
+        c = self.cell
+        return (c.task, c.mix, c.preset, c.overrides)
 
 
 #: The metrics ``rbsl_lab.results.aggregate`` reads from each summary.
@@ -80,42 +121,60 @@ def finished_runs(root: Path) -> tuple[list[dict[str, Any]], list[str]]:
             for metrics in (summary["final"], summary["best"]["metrics"]):  # what aggregate reads
                 if not all(isinstance(metrics[k], int | float) for k in _AGGREGATED):
                     raise TypeError("not a number")
+            config = read_run_config(path.parent)
         except (OSError, ValueError, KeyError, TypeError) as exc:
             problems.append(f"{path}: unreadable ({type(exc).__name__})")
             continue
         summary["run_dir"] = str(path.parent)
+        summary["config"] = config
         rows.append(summary)
     return rows, problems
 
 
-def summary_rows(root: Path, which: str = "final") -> list[SummaryRow]:
+def summary_rows(root: Path, which: str = "final", cost_box: str = "paper") -> list[SummaryRow]:
     """Table I's rows over the finished runs below ``root`` (``which``: ``final`` or ``best``).
 
-    Unreadable summaries are left out (see :func:`finished_runs`).
+    Unreadable summaries are left out (see :func:`finished_runs`); ``cost_box`` is the box of
+    the cost column (the other box beside).
     """
-    return marked_rows(aggregate(finished_runs(root)[0], which))
+    return marked_rows(aggregate(finished_runs(root)[0], which, cost_box))
 
 
 def marked_rows(cells: list[Cell]) -> list[SummaryRow]:
     """Cells as Table I rows, the paper's numbers beside and each block's best marked."""
     paper = paper_table()
-    best_s: dict[tuple[str, str], float] = {}
-    low_c: dict[tuple[str, str], float] = {}
-    size: dict[tuple[str, str], int] = {}
+    labels, _ = config_marks(cells)
+    best_s: dict[tuple[str, str, str, str], float] = {}
+    low_c: dict[tuple[str, str, str, str], float] = {}
+    size: dict[tuple[str, str, str, str], int] = {}
     for c in cells:
-        k = (c.task, c.mix)
+        k = (c.task, c.mix, c.preset, c.overrides)
         best_s[k] = max(best_s.get(k, -1.0), c.success_mean)
-        low_c[k] = min(low_c.get(k, float("inf")), c.cost_mean)
+        if c.cost_mean == c.cost_mean:
+            low_c[k] = min(low_c.get(k, float("inf")), c.cost_mean)
         size[k] = size.get(k, 0) + 1
-    return [
-        SummaryRow(
-            c,
-            paper.get((c.task, c.mix, c.algo)) if c.variant == "paper" else None,
-            size[(c.task, c.mix)] > 1 and c.success_mean == best_s[(c.task, c.mix)],
-            size[(c.task, c.mix)] > 1 and c.cost_mean == low_c[(c.task, c.mix)],
+    rows = []
+    for c, label in zip(cells, labels, strict=True):
+        k = (c.task, c.mix, c.preset, c.overrides)
+        rows.append(
+            SummaryRow(
+                c,
+                paper.get((c.task, c.mix, c.algo)) if c.variant == "paper" else None,
+                size[k] > 1 and c.success_mean == best_s[k],
+                size[k] > 1 and c.cost_mean == low_c.get(k),
+                label,
+            )
         )
-        for c in cells
-    ]
+    return rows
+
+
+def notes(rows: list[SummaryRow]) -> list[str]:
+    """The lines under a table: each note number's overrides, and duplicate runs."""
+    return config_marks([r.cell for r in rows])[1]
+
+
+def _box(rows: list[SummaryRow]) -> str:
+    return rows[0].cell.box if rows else "paper"
 
 
 def title(which: str) -> str:
@@ -127,16 +186,27 @@ def title(which: str) -> str:
 
 def to_markdown(rows: list[SummaryRow], which: str) -> str:
     """Rows as a Markdown table (best success and lowest cost in bold), headed by :func:`title`."""
-    lines = [f"Table I layout, {title(which)}; mean ± std over seeds; **bold**: best success / lowest cost", ""]
-    lines.append("| " + " | ".join(HEADERS) + " |")
-    lines.append("|" + "|".join("---" for _ in HEADERS) + "|")
+    head = headers(_box(rows))
+    lines = [
+        f"Table I layout, {title(which)}; mean ± std over seeds (one seed: its number); "
+        "**bold**: best success / lowest cost among cells of one task, mixture and config",
+        "",
+        box_line(_box(rows)) + ".",
+        "",
+    ]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "|".join("---" for _ in head) + "|")
     for r in rows:
         t = list(r.texts())
         if r.best_success:
-            t[5] = f"**{t[5]}**"
-        if r.lowest_cost:
             t[6] = f"**{t[6]}**"
+        if r.lowest_cost:
+            t[7] = f"**{t[7]}**"
         lines.append("| " + " | ".join(t) + " |")
+    extra = notes(rows)
+    if extra:
+        lines.append("")
+        lines += [f"- {line}" for line in extra]
     return "\n".join(lines) + "\n"
 
 
@@ -145,16 +215,23 @@ def to_csv(rows: list[SummaryRow], which: str) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(
-        ["evaluation", "task", "mix", "algo", "variant", "seeds", "success_mean", "success_std", "cost_mean",
-         "cost_std", "recovery_frac", "best_success", "lowest_cost", "paper_success", "paper_cost", "paper_cost_std"]
+        ["evaluation", "task", "mix", "algo", "variant", "preset", "overrides", "seeds", "success_mean",
+         "success_std", "cost_box", "cost_mean", "cost_std", "other_box", "other_cost_mean", "other_cost_std",
+         "recovery_frac", "best_success", "lowest_cost", "paper_success", "paper_cost", "paper_cost_std",
+         "duplicates_left_out"]
     )  # fmt: skip
+
+    def num(x: float) -> str:
+        return "" if x != x else f"{x:.6g}"
+
     for r in rows:
         c, p = r.cell, r.paper
         w.writerow(
-            [which, c.task, c.mix, c.algo, c.variant, " ".join(map(str, c.seeds)), f"{c.success_mean:.6g}",
-             f"{c.success_std:.6g}", f"{c.cost_mean:.6g}", f"{c.cost_std:.6g}", f"{c.recovery_frac:.6g}",
-             int(r.best_success), int(r.lowest_cost), p.success if p else "", p.cost if p else "",
-             p.cost_std if p else ""]
+            [which, c.task, c.mix, c.algo, c.variant, c.preset, c.overrides, " ".join(map(str, c.seeds)),
+             num(c.success_mean), num(c.success_std), c.box, num(c.cost_mean), num(c.cost_std), c.other_box,
+             num(c.other_cost_mean), num(c.other_cost_std), num(c.recovery_frac), int(r.best_success),
+             int(r.lowest_cost), p.success if p else "", p.cost if p else "", p.cost_std if p else "",
+             " ".join(d for d, _ in c.duplicates)]
         )  # fmt: skip
     return buf.getvalue()
 
@@ -175,31 +252,35 @@ def to_latex(rows: list[SummaryRow], which: str) -> str:
     One line per (task, mixture) and, for each algorithm present, two columns: success rate and
     cost return (mean and population std over seeds); the paper's number follows in
     parentheses where the paper has that cell. Best success and lowest cost of each line are in
-    bold. Variants other than ``paper`` get their own columns (``RbSL release``).
+    bold. Variants other than ``paper`` get their own columns (``RbSL release``), and so does
+    each config (``RbSL smoke [1]``, the note under the table listing its overrides).
     """
-    columns: list[tuple[str, str]] = []
+    columns: list[tuple[str, str, str]] = []
     for r in rows:
-        key = (r.cell.algo, r.cell.variant)
+        key = (r.cell.algo, r.cell.variant, r.config)
         if key not in columns:
             columns.append(key)
     order = list(PAPER_NAMES)
     columns.sort(key=lambda k: (order.index(k[0]) if k[0] in order else len(order), k[1] != "paper", k[1]))
-    lines_by_cell: dict[tuple[str, str], dict[tuple[str, str], SummaryRow]] = {}
+    lines_by_cell: dict[tuple[str, str], dict[tuple[str, str, str], SummaryRow]] = {}
     for r in rows:
-        lines_by_cell.setdefault((r.cell.task, r.cell.mix), {})[(r.cell.algo, r.cell.variant)] = r
+        lines_by_cell.setdefault((r.cell.task, r.cell.mix), {})[(r.cell.algo, r.cell.variant, r.config)] = r
 
-    def name(key: tuple[str, str]) -> str:
-        algo, variant = key
+    def name(key: tuple[str, str, str]) -> str:
+        algo, variant, config = key
         label = PAPER_NAMES.get(algo, algo)
-        return _tex(label if variant == "paper" else f"{label} {variant}")
+        return _tex(" ".join(x for x in (label, "" if variant == "paper" else variant, config) if x))
 
     out = [
         f"% Table I layout, {title(which)}; mean $\\pm$ std over seeds; (paper's number); "
         "bold: best success / lowest cost",
-        "\\begin{tabular}{ll" + "rr" * len(columns) + "}",
+        f"% {box_line(_box(rows))}: success & cost ({_box(rows)} box) & cost ({other_box(_box(rows))} box)",
+        "\\begin{tabular}{ll" + "rrr" * len(columns) + "}",
         "\\toprule",
-        " & & " + " & ".join(f"\\multicolumn{{2}}{{c}}{{{name(k)}}}" for k in columns) + " \\\\",
-        "task & mix & " + " & ".join("success & cost" for _ in columns) + " \\\\",
+        " & & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{name(k)}}}" for k in columns) + " \\\\",
+        "task & mix & "
+        + " & ".join(f"success & cost ({_box(rows)}) & cost ({other_box(_box(rows))})" for _ in columns)
+        + " \\\\",
         "\\midrule",
     ]
     for (task, mix), cells in lines_by_cell.items():
@@ -207,11 +288,13 @@ def to_latex(rows: list[SummaryRow], which: str) -> str:
         for k in columns:
             got = cells.get(k)
             if got is None:
-                parts += ["--", "--"]
+                parts += ["--", "--", "--"]
                 continue
             c, p = got.cell, got.paper
-            succ = f"{c.success_mean:.3f} $\\pm$ {c.success_std:.3f}"
-            cost = f"{c.cost_mean:.2f} $\\pm$ {c.cost_std:.2f}"
+            n = len(c.seeds)
+            succ = spread(c.success_mean, c.success_std, n, 3, " $\\pm$ ")
+            cost = spread(c.cost_mean, c.cost_std, n, 2, " $\\pm$ ").replace("-", "--")
+            other = spread(c.other_cost_mean, c.other_cost_std, n, 2, " $\\pm$ ").replace("-", "--")
             if got.best_success:
                 succ = f"\\textbf{{{succ}}}"
             if got.lowest_cost:
@@ -219,22 +302,35 @@ def to_latex(rows: list[SummaryRow], which: str) -> str:
             if p is not None:
                 succ += f" ({p.success:.3f})"
                 cost += f" ({p.cost:.3f})"
-            parts += [succ, cost]
+            parts += [succ, cost, other]
         out.append(" & ".join(parts) + " \\\\")
-    out += ["\\bottomrule", "\\end{tabular}"]
+    out.append("\\bottomrule")
+    width = 2 + 3 * len(columns)
+    out += [f"\\multicolumn{{{width}}}{{l}}{{\\footnotesize {_tex(line)}}} \\\\" for line in notes(rows)]
+    out.append("\\end{tabular}")
     return "\n".join(out) + "\n"
 
 
-def render_table(summaries: list[dict[str, Any]], fmt: str = "text", which: str = "final") -> str:
+def render_table(
+    summaries: list[dict[str, Any]],
+    fmt: str = "text",
+    which: str = "final",
+    cost_box: str = "paper",
+    where: list[str] | None = None,
+) -> str:
     """Table I over run summaries (:func:`rbsl_lab.results.collect`) in one of :data:`FORMATS`.
 
     ``text`` is :func:`rbsl_lab.results.format_table` (every column, the paper's numbers
     beside); ``markdown`` and ``csv`` are :func:`to_markdown` and :func:`to_csv`; ``latex`` is
-    :func:`to_latex`.
+    :func:`to_latex`. ``cost_box`` is the box of the cost column (the other beside it);
+    ``where`` keeps the runs whose config matches every ``FIELD=VALUE``
+    (:func:`rbsl_lab.results.filter_rows`).
     """
     if fmt not in FORMATS:
         raise ValueError(f"unknown table format {fmt!r}; valid: {', '.join(FORMATS)}")
-    cells = aggregate(summaries, which)
+    if where:
+        summaries = filter_rows(summaries, where)
+    cells = aggregate(summaries, which, cost_box)
     if fmt == "text":
         return format_table(cells, which) + "\n"
     rows = marked_rows(cells)

@@ -447,3 +447,64 @@ def resolve_config(
     else:
         check_cost_limit(cfg.cost_limit)
     return cfg
+
+
+#: Config fields that cannot change a run's numbers, so two runs that differ only in them are
+#: comparable: the seed (tables average over it), how many threads run it (``threads``,
+#: ``side_threads``: bit-identical by construction), how often train metrics are logged and
+#: whether they are also written for TensorBoard. The output path is not a config field.
+NON_IDENTITY_FIELDS: tuple[str, ...] = ("seed", "threads", "side_threads", "log_every", "tensorboard")
+
+#: A run's identity: ``(field, value)`` pairs of every field not in :data:`NON_IDENTITY_FIELDS`.
+Identity = tuple[tuple[str, Any], ...]
+
+
+def run_identity(cfg: TrainConfig) -> Identity:
+    """Which runs are comparable: every config field but those in :data:`NON_IDENTITY_FIELDS`.
+
+    Two runs with equal identities differ at most in their seed and in fields that cannot change
+    their numbers, so a table may average them over seeds; two with equal identity and seed are
+    the same run. Tables, the terminal app and the studies all group by this.
+
+    Args:
+        cfg: A resolved config (``config.json`` read back).
+
+    Returns:
+        The ``(field, value)`` pairs in field order (hashable; floats as stored).
+    """
+    return tuple((k, v) for k, v in cfg.to_dict().items() if k not in NON_IDENTITY_FIELDS)
+
+
+def config_overrides(cfg: TrainConfig) -> dict[str, Any]:
+    """The identity fields where ``cfg`` differs from its preset and variant (``--set``).
+
+    Args:
+        cfg: A resolved config.
+
+    Returns:
+        ``field -> value`` in field order; empty for a run of its preset as resolved. Fields of
+        :data:`NON_IDENTITY_FIELDS` are never listed.
+    """
+    base = resolve_config(cfg.algo, cfg.task, cfg.mix, cfg.seed, cfg.preset, cfg.variant).to_dict()
+    return {
+        k: v
+        for k, v in cfg.to_dict().items()
+        if k not in NON_IDENTITY_FIELDS and not (base[k] == v or (_is_nan(base[k]) and _is_nan(v)))
+    }
+
+
+def _is_nan(value: Any) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
+def format_overrides(overrides: dict[str, Any]) -> str:
+    """``field=value`` pairs separated by spaces (``""`` for none), floats in their short form."""
+    return " ".join(f"{k}={_short(v)}" for k, v in overrides.items())
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)

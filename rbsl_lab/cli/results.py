@@ -24,7 +24,13 @@ def _cmd_table(args: argparse.Namespace) -> int:
     rows = collect(root)  # one line naming a damaged summary.json
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
-    sys.stdout.write(render_table(rows, args.format, args.which))
+    if args.where:
+        from rbsl_lab.results import filter_rows
+
+        rows = filter_rows(rows, args.where)  # one line naming a bad condition
+        if not rows:
+            raise RunDirError(f"{root}: no finished run matches --where {' '.join(args.where)}")
+    sys.stdout.write(render_table(rows, args.format, args.which, args.cost_box))
     return 0
 
 
@@ -119,6 +125,16 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_cost_box(parser: argparse.ArgumentParser) -> None:
+    """``--cost-box paper|release``: which box a table's or figure's costs are on."""
+    parser.add_argument(
+        "--cost-box",
+        choices=["paper", "release"],
+        default="paper",
+        help="costs on the paper's box (default; section V-A) or the release's (the box of the paper's Table I)",
+    )
+
+
 def register(sub: Subparsers) -> None:
     """Add ``table``, ``curve``, ``tradeoff`` and ``ablation``."""
     tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
@@ -129,6 +145,14 @@ def register(sub: Subparsers) -> None:
         choices=["text", "markdown", "csv", "latex"],
         default="text",
         help="text (default: every column), markdown, csv (plain numbers) or latex (the paper's wide layout)",
+    )
+    add_cost_box(tb)
+    tb.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="only runs whose config has this value (any config field, e.g. preset=small; repeatable)",
     )
     tb.set_defaults(func=_cmd_table)
 
