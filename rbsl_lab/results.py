@@ -273,7 +273,8 @@ def _mix_of(r: dict[str, Any]) -> str:  # runs written before mixtures had one s
         return str(r["mix"])
 
 
-def _labels(row: dict[str, Any]) -> tuple[str, str]:
+def config_labels(row: dict[str, Any]) -> tuple[str, str]:
+    """A :func:`collect` row's preset and its overrides (:data:`UNKNOWN_CONFIG` without a config)."""
     from rbsl_lab.algos.config import TrainConfig, config_overrides, format_overrides
 
     config = row.get("config")
@@ -346,7 +347,7 @@ def aggregate(rows: list[dict[str, Any]], which: str = "final", cost_box: str = 
         o = np.array([cost_return(m, other_box(cost_box)) for m in metrics])
         rec = np.array([m["eval/recovery_frac"] for m in metrics])
         progress = np.array([m.get("eval/goal_progress", np.nan) for m in metrics])
-        preset, overrides = _labels(first)
+        preset, overrides = config_labels(first)
         cells.append(
             Cell(
                 first["task"],

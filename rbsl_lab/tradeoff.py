@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rbsl_lab.results import PAPER_NAMES, TASK_TITLES
+from rbsl_lab.results import PAPER_NAMES, TASK_TITLES, check_cost_box, collect, config_labels, cost_return, row_identity
 from rbsl_lab.runs import atomic_write_json
 
 #: The limits of the trade-off curves (violations per episode).
@@ -110,45 +110,66 @@ class Point:
     recovery_frac: float
 
 
-def seed_stats(metrics: list[dict[str, float]]) -> tuple[float, float, float, float, float]:
-    """Over runs' ``eval/*`` metrics: success mean and population std, cost return mean and std, pi_r share."""
+def seed_stats(metrics: list[dict[str, float]], cost_box: str = "paper") -> tuple[float, float, float, float, float]:
+    """Over runs' ``eval/*`` metrics: success mean and population std, cost return mean and std, pi_r share.
+
+    The cost return is on ``cost_box`` (:func:`rbsl_lab.results.cost_return`: ``nan`` where an
+    evaluation predates the release-box figure).
+    """
     s = np.array([m["eval/success"] for m in metrics])
-    c = np.array([m["eval/cost_return"] for m in metrics])
+    c = np.array([cost_return(m, cost_box) for m in metrics])
     f = np.array([m.get("eval/recovery_frac", 0.0) for m in metrics])
     return float(s.mean()), float(s.std()), float(c.mean()), float(c.std()), float(f.mean())
 
 
-def _point(task: str, mix: str, label: str, algo: str, limit: float | None, metrics: list[dict[str, float]]) -> Point:
-    return Point(task, mix, label, algo, limit, len(metrics), *seed_stats(metrics))
+def _point(
+    task: str, mix: str, label: str, algo: str, limit: float | None, metrics: list[dict[str, float]], box: str
+) -> Point:
+    return Point(task, mix, label, algo, limit, len(metrics), *seed_stats(metrics, box))
 
 
-def tradeoff_points(study: Path) -> list[Point]:
+def tradeoff_points(study: Path, cost_box: str = "paper") -> list[Point]:
     """Every point of the trade-off plots of the runs below ``study``, per (task, mixture).
 
     RbSL (paper variant) contributes one point per evaluated limit and pi_g alone (from
     ``tradeoff/*.json``); every other algorithm and variant its final evaluation
-    (``summary.json``). Runs without a ``summary.json`` are left out.
+    (``summary.json``). Runs without a ``summary.json`` are left out. Runs are grouped by
+    identity (:func:`rbsl_lab.results.row_identity`), a copy of a run (same identity and seed)
+    counting once; where a study holds several identities of one algorithm and cell, each
+    label names its config (``WGCSL smoke cycles=40``). Costs are on ``cost_box``.
     """
-    groups: dict[tuple[str, str, str, str, float | None], list[dict[str, float]]] = {}
-    for summary_path in sorted(study.rglob("summary.json")):
-        run = summary_path.parent
-        summary = json.loads(summary_path.read_text())
-        task, mix, algo, variant = summary["task"], summary["mix"], summary["algo"], summary.get("variant", "paper")
+    check_cost_box(cost_box)
+    rows = collect(study)
+    kinds: dict[tuple[str, str, str, str], set[tuple[Any, ...]]] = {}
+    for row in rows:
+        kinds.setdefault((row["task"], row["mix"], row["algo"], row.get("variant", "paper")), set()).add(
+            row_identity(row)
+        )
+    groups: dict[tuple[str, str, str, str, float | None], dict[tuple[Any, ...], dict[str, float]]] = {}
+    for row in rows:
+        run = Path(row["run_dir"])
+        task, mix, algo, variant = row["task"], row["mix"], row["algo"], row.get("variant", "paper")
         name = PAPER_NAMES.get(algo, algo) + ("" if variant == "paper" else f" {variant}")
+        if len(kinds[(task, mix, algo, variant)]) > 1:
+            preset, overrides = config_labels(row)
+            name += f" {preset} {overrides}".rstrip()
+        seed_key = (row_identity(row), row["seed"])
         if algo == "rbsl" and variant == "paper" and (run / "tradeoff").is_dir():
             for path in sorted((run / "tradeoff").glob("*.json")):
                 rec = json.loads(path.read_text())
                 limit = rec["limit"]["per_episode"] if rec["limit"] else None
                 label = f"{name} l={limit:g}" if limit is not None else f"{name} pi_g alone"
-                groups.setdefault((task, mix, label, algo, limit), []).append(rec["metrics"])
+                groups.setdefault((task, mix, label, algo, limit), {}).setdefault(seed_key, rec["metrics"])
         else:
-            groups.setdefault((task, mix, name, algo, None), []).append(summary["final"])
-    points = [_point(t, m, label, a, lim, ms) for (t, m, label, a, lim), ms in groups.items()]
+            groups.setdefault((task, mix, name, algo, None), {}).setdefault(seed_key, row["final"])
+    points = [_point(t, m, label, a, lim, list(ms.values()), cost_box) for (t, m, label, a, lim), ms in groups.items()]
     order = list(PAPER_NAMES)
     return sorted(
         points,
-        key=lambda p: (p.task, p.mix, order.index(p.algo) if p.algo in order else 99, p.limit is None, p.limit or 0),
-    )
+        key=lambda p: (
+            p.task, p.mix, order.index(p.algo) if p.algo in order else 99, p.limit is None, p.limit or 0, p.label
+        ),
+    )  # fmt: skip
 
 
 def is_pi_g(p: Point) -> bool:
@@ -209,9 +230,14 @@ def verdict(points: list[Point], task: str, mix: str) -> list[str]:
     return lines
 
 
-def to_markdown(points: list[Point]) -> str:
-    """The points as one Markdown table per (task, mixture), each followed by its verdict lines."""
-    out = []
+def to_markdown(points: list[Point], cost_box: str = "paper") -> str:
+    """The points as one Markdown table per (task, mixture), each followed by its verdict lines.
+
+    A first line says which box the costs are on (``cost_box``, the box of ``points``).
+    """
+    from rbsl_lab.results import BOX_TITLES
+
+    out = [f"Cost return on {BOX_TITLES[cost_box]}.", ""]
     for task, mix in dict.fromkeys((p.task, p.mix) for p in points):
         out.append(f"### {TASK_TITLES.get(task, task)} {mix}")
         out.append("")

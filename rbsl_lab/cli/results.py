@@ -66,8 +66,8 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
     with tqdm(total=len(rbsl) * (len(limits) + 1) * args.episodes, desc="tradeoff", unit="ep", disable=None) as bar:
         for run in rbsl:
             evaluate_limits(run, limits, args.episodes, force=args.force, on_episodes=bar.update)
-    points = tradeoff_points(study)
-    text = to_markdown(points)
+    points = tradeoff_points(study, args.cost_box)
+    text = to_markdown(points, args.cost_box)
     print(text)
     if args.out:
         from rbsl_lab.paths import atomic_write_bytes
@@ -171,6 +171,7 @@ def register(sub: Subparsers) -> None:
     to.add_argument("--out", default=None, metavar="DIR", help="also write tradeoff.md, .csv and the plotly figure")
     to.add_argument("--no-plot", action="store_true", help="no figure (tables only)")
     to.add_argument("--no-png", action="store_true", help="HTML figure only")
+    add_cost_box(to)
     to.set_defaults(func=_cmd_tradeoff)
 
     ab = sub.add_parser("ablation", help="RbSL with each of its parts switched off alone (trains what is missing)")
