@@ -48,7 +48,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from rbsl_lab.viz.figures import plot_runs, png_available
 
-    written = plot_runs(Path(args.root), Path(args.out), args.which, png=not args.no_png)
+    written = plot_runs(Path(args.root), Path(args.out), args.which, png=not args.no_png, cost_box=args.cost_box)
     for path in written:
         print(f"wrote {path}")
     if not args.no_png and not png_available():
@@ -78,4 +78,7 @@ def register(sub: Subparsers) -> None:
     pl.add_argument("--out", required=True, metavar="DIR", help="output folder")
     pl.add_argument("--which", choices=["final", "best"], default="final", help="evaluation of the trade-off plot")
     pl.add_argument("--no-png", action="store_true", help="HTML only")
+    from rbsl_lab.cli.results import add_cost_box
+
+    add_cost_box(pl)
     pl.set_defaults(func=_cmd_plot)

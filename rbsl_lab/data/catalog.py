@@ -120,4 +120,45 @@ def format_info(ds: EpisodeDataset, path: Path) -> str:
             )
     lines += ["", *per_source]
     lines.append(f"  transitions {ds.n_transitions}, cost steps {int(np.sum(ds.c))}, reward steps {int(np.sum(ds.r))}")
+    lines += ["", *format_box_costs(ds)]
     return "\n".join(lines)
+
+
+def box_cost_returns(ds: EpisodeDataset) -> dict[str, dict[str, tuple[float, float]]]:
+    """The dataset's cost on each box, recomputed from its stored positions.
+
+    Returns:
+        ``box -> part -> (mean cost return, share of episodes with a violation)`` for the parts
+        ``all``, ``expert`` and ``random`` (a part without episodes is left out).
+    """
+    from rbsl_lab.data.dataset import label_transitions
+    from rbsl_lab.envs.cost import COST_VARIANTS
+    from rbsl_lab.envs.tasks import get_task
+
+    spec = get_task(ds.task)
+    out: dict[str, dict[str, tuple[float, float]]] = {}
+    for box in COST_VARIANTS:
+        returns = label_transitions(spec, ds.ag, ds.g, ds.obstacle, box)[1].sum(1)
+        parts = {"all": np.ones(len(returns), bool), "expert": ds.source == 0, "random": ds.source == 1}
+        out[box] = {
+            name: (float(returns[mask].mean()), float((returns[mask] > 0).mean()))
+            for name, mask in parts.items()
+            if mask.any()
+        }
+    return out
+
+
+def format_box_costs(ds: EpisodeDataset) -> list[str]:
+    """``info``'s lines of :func:`box_cost_returns`: cost return and violation share per box."""
+    costs = box_cost_returns(ds)
+    parts = list(costs["paper"])
+    if len(parts) == 2:  # one source: its figures are the dataset's
+        parts = ["all"]
+    lines = [
+        "  cost on each box, from the stored positions (* the box of 'c'; the paper's Table I used the release's)",
+        f"  {'box':<10}" + "".join(f"{name + ' cost return':>20}{'violating':>11}" for name in parts),
+    ]
+    for box, by_part in costs.items():
+        cells = "".join(f"{by_part[p][0]:>20.2f}{by_part[p][1]:>11.3f}" for p in parts)
+        lines.append(f"  {box + (' *' if box == ds.cost_box else ''):<10}{cells}")
+    return lines

@@ -48,41 +48,63 @@ class CurveStats:
     cost_limit: float
 
 
-def curve_stats(run_dirs: Sequence[Path]) -> list[CurveStats]:
-    """Learning curves of runs, grouped by algorithm and variant, aggregated over seeds.
+def curve_stats(run_dirs: Sequence[Path], cost_box: str = "paper") -> list[CurveStats]:
+    """Learning curves of runs, grouped by identity, aggregated over seeds.
 
+    Runs are grouped by :func:`rbsl_lab.algos.config.run_identity` (a second copy of a seed is
+    left out); where one algorithm and variant has several identities, labels name the config.
     Only evaluation points every run of a group has (same ``updates``) are kept; the final
-    evaluation is the last point.
+    evaluation is the last point. The cost panel is on ``cost_box`` (``nan`` where an
+    evaluation predates the release-box figure).
 
     Args:
         run_dirs: Run directories of one cell (task and mixture).
+        cost_box: ``paper`` or ``release``.
     """
-    from rbsl_lab.results import learning_curve
+    from rbsl_lab.algos.config import config_overrides, format_overrides, run_identity
+    from rbsl_lab.results import cost_return, learning_curve
     from rbsl_lab.runs import read_config
 
-    groups: dict[tuple[str, str], list[tuple[int, float, dict[float, dict[str, Any]]]]] = {}
-    for d in run_dirs:
+    groups: dict[tuple[Any, ...], dict[int, tuple[float, dict[float, dict[str, Any]]]]] = {}
+    names: dict[tuple[Any, ...], tuple[str, str, str]] = {}
+    for d in sorted(run_dirs):
         cfg = read_config(d)
         points = {float(p["updates"]): p for p in learning_curve(d)}
-        groups.setdefault((cfg.algo, cfg.variant), []).append((cfg.seed, cfg.cost_limit, points))
+        for p in points.values():
+            p["eval/cost_return"] = cost_return(p, cost_box)
+        key = run_identity(cfg)
+        names[key] = (cfg.algo, cfg.variant, f"{cfg.preset} {format_overrides(config_overrides(cfg))}".strip())
+        groups.setdefault(key, {}).setdefault(cfg.seed, (cfg.cost_limit, points))
+    kinds: dict[tuple[str, str], int] = {}
+    for algo, variant, _ in names.values():
+        kinds[(algo, variant)] = kinds.get((algo, variant), 0) + 1
     out = []
-    for (algo, variant), runs in sorted(groups.items()):
+    for key in sorted(groups, key=lambda k: names[k]):
+        algo, variant, config = names[key]
+        runs = [(seed, *groups[key][seed]) for seed in sorted(groups[key])]
         common = sorted(set.intersection(*(set(r[2]) for r in runs)))
         mean, std = {}, {}
-        for key, _ in CURVE_METRICS:
-            values = np.array([[r[2][u][key] for u in common] for r in runs], dtype=np.float64).reshape(len(runs), -1)
-            mean[key], std[key] = values.mean(0), values.std(0)
+        for metric, _ in CURVE_METRICS:
+            values = np.array([[r[2][u][metric] for u in common] for r in runs], dtype=np.float64)
+            values = values.reshape(len(runs), -1)
+            mean[metric], std[metric] = values.mean(0), values.std(0)
         label = algo if variant == "paper" else f"{algo} ({variant})"
-        out.append(CurveStats(label, algo, np.array(common), tuple(sorted(r[0] for r in runs)), mean, std, runs[0][1]))
+        if kinds[(algo, variant)] > 1:
+            label += f" {config}"
+        out.append(CurveStats(label, algo, np.array(common), tuple(r[0] for r in runs), mean, std, runs[0][1]))
     return out
 
 
-def learning_curves(stats: list[CurveStats], title: str = "") -> go.Figure:
-    """Figure 3's form: discounted return and cost return per evaluation, mean and band over seeds."""
+def learning_curves(stats: list[CurveStats], title: str = "", cost_box: str = "paper") -> go.Figure:
+    """Figure 3's form: discounted return and cost return per evaluation, mean and band over seeds.
+
+    ``cost_box`` names the box of the cost panel (that of ``stats``).
+    """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    fig = make_subplots(rows=1, cols=2, subplot_titles=[name for _, name in CURVE_METRICS])
+    titles = [name if key != "eval/cost_return" else f"{name} ({cost_box}'s box)" for key, name in CURVE_METRICS]
+    fig = make_subplots(rows=1, cols=2, subplot_titles=titles)
     for s in stats:
         colour = ALGO_COLOURS.get(s.algo, "#444444")
         for col, (key, name) in enumerate(CURVE_METRICS, start=1):
@@ -147,6 +169,8 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
         for c in (c for c in cells if c.task == task):
             colour = ALGO_COLOURS.get(c.algo, "#444444")
             label = c.algo if c.variant == "paper" else f"{c.algo} ({c.variant})"
+            if len({x.config_label for x in cells if (x.algo, x.variant) == (c.algo, c.variant)}) > 1:
+                label += f" {c.config_label}"
             fig.add_trace(
                 go.Scatter(
                     x=[c.cost_mean],
@@ -186,7 +210,8 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
                     col=col,
                 )
                 shown.add("paper")
-    fig.update_xaxes(title_text="cost return (violating steps per episode)")
+    box = cells[0].box if cells else "paper"
+    fig.update_xaxes(title_text=f"cost return (violating steps per episode, {box}'s box)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
     mixes = sorted({c.mix for c in cells})
     fig.update_layout(
@@ -256,7 +281,8 @@ def tradeoff_curves(points: list[Point]) -> go.Figure:
                 col=col,
             )
             shown.add(name)
-    fig.update_xaxes(title_text="cost return (violating steps per episode)")
+    box = cells[0].box if cells else "paper"
+    fig.update_xaxes(title_text=f"cost return (violating steps per episode, {box}'s box)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
     fig.update_layout(
         title="RbSL over its limit l vs the others (final checkpoints, mean ± std)",

@@ -62,7 +62,7 @@ def png_available() -> bool:
     return False
 
 
-def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> list[Path]:
+def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True, cost_box: str = "paper") -> list[Path]:
     """Learning curves of every cell below ``root`` and the trade-off plot of all cells, into ``out``.
 
     Writes ``curves_<task>_<mix>.html`` per (task, mixture) cell and ``tradeoff.html``, sharing
@@ -73,6 +73,7 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
         out: The output folder (created).
         which: ``"final"`` or ``"best"`` evaluation for the trade-off plot.
         png: Also write PNGs where possible.
+        cost_box: The box of the costs (``paper`` or ``release``).
 
     Returns:
         The files written.
@@ -97,7 +98,12 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True) -> 
         cells.setdefault((r["task"], r["mix"]), []).append(Path(r["run_dir"]))
     written: list[Path] = []
     for (task, mix), dirs in sorted(cells.items()):
-        fig = learning_curves(curve_stats(dirs), title=f"{task} {mix}: learning curves (mean +- std over seeds)")
+        fig = learning_curves(
+            curve_stats(dirs, cost_box),
+            title=f"{task} {mix}: learning curves (mean +- std over seeds)",
+            cost_box=cost_box,
+        )
         written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs="directory", png=png)
-    written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs="directory", png=png)
+    figure = tradeoff(aggregate(rows, which, cost_box))
+    written += write_figure(figure, out / "tradeoff.html", plotlyjs="directory", png=png)
     return written
