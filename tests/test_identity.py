@@ -149,3 +149,39 @@ def test_table_cli_where_and_cost_box(mixed_root: Path, capsys: pytest.CaptureFi
     assert main(["table", str(mixed_root), "--where", "preset=paper"]) != 0
     err = capsys.readouterr().err
     assert "no finished run matches --where preset=paper" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.asyncio
+async def test_the_apps_summary_shows_three_cells_with_their_configs(mixed_root: Path) -> None:
+    from textual.widgets import DataTable, Static
+
+    from rbsl_lab.tui.app import RbslApp
+    from rbsl_lab.tui.screens.summary import SummaryScreen
+
+    app = RbslApp(mixed_root, refresh_interval=0.1, limit=1)
+    async with app.run_test(size=(80, 30)) as pilot:
+        for _ in range(100):
+            await pilot.pause(0.05)
+            if len(app.rows) == 6:
+                break
+        await pilot.press("s")
+        screen = app.screen
+        assert isinstance(screen, SummaryScreen)
+        table = screen.query_one("#table", DataTable)
+        for _ in range(100):
+            await pilot.pause(0.05)
+            if table.row_count:
+                break
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        assert [(r[2], r[3]) for r in rows] == [("smoke", "2"), ("smoke [1]", "2"), ("tiny", "1")]
+        assert rows[0][4].startswith("0.300±0.100") and rows[0][5].startswith("6.00±2.00")
+        legend = str(screen.query_one("#legend", Static).render())
+        assert "[1] cycles=40" in legend and "duplicate run counted once" in legend
+        await pilot.press("c")  # the release's box
+        for _ in range(100):
+            await pilot.pause(0.05)
+            if "release" in str(screen.query_one("#which", Static).render()):
+                break
+        await pilot.pause(0.2)
+        rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
+        assert [r[5].split()[0] for r in rows] == ["2.00±1.00", "6.00±1.00", "-"]

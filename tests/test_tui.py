@@ -331,22 +331,23 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         (bad / "summary.bad").rename(bad / "summary.json")
         assert table.row_count == len(cells) == 2
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
-        by_algo = {r[2]: r for r in rows}
+        by_algo = {r[1]: r for r in rows}  # 120 columns: the narrow layout (task and mixture in one column)
         rb = next(c for c in cells if c.algo == "rbsl")
-        assert by_algo["RbSL"][5].startswith(f"{rb.success_mean:.3f} ± {rb.success_std:.3f}")
-        assert by_algo["RbSL"][6] == f"{rb.cost_mean:.2f} ± {rb.cost_std:.2f} ▼"  # the lowest cost
+        assert by_algo["RbSL"][2] == "smoke"  # the config column
+        assert by_algo["RbSL"][4].startswith(f"{rb.success_mean:.3f}±{rb.success_std:.3f}")
+        assert by_algo["RbSL"][5] == f"{rb.cost_mean:.2f}±{rb.cost_std:.2f} ▼"  # the lowest cost
         wg = next(c for c in cells if c.algo == "wgcsl")
         best = "RbSL" if rb.success_mean > wg.success_mean else "WGCSL"
-        assert [name for name, r in by_algo.items() if r[5].endswith("▲")] == [best]  # the best success
-        assert by_algo["RbSL"][8] == "1.000"  # the paper's ReachObstacle 0.1-0.9
+        assert [name for name, r in by_algo.items() if r[4].endswith("▲")] == [best]  # the best success
+        assert by_algo["RbSL"][6].startswith("1.000/")  # the paper's ReachObstacle 0.1-0.9
         assert "final evaluation" in str(screen.query_one("#which", Static).render())
         legend = str(screen.query_one("#legend", Static).render())
         assert f"left out, unreadable: {bad / 'summary.json'}: unreadable (JSONDecodeError)" in legend
         await pilot.press("m", "x")
         assert (tmp_path / "table_final.md").read_text() == to_markdown(summary_rows(tmp_path), "final")
         exported = list(csv.DictReader(io.StringIO((tmp_path / "table_final.csv").read_text())))
-        assert [r["algo"] for r in exported] == ["rbsl", "wgcsl"]
-        assert [float(r["success_mean"]) for r in exported] == pytest.approx([rb.success_mean, wg.success_mean])
+        assert [r["algo"] for r in exported] == ["wgcsl", "rbsl"]  # Table I's order
+        assert [float(r["success_mean"]) for r in exported] == pytest.approx([wg.success_mean, rb.success_mean])
         assert (tmp_path / "table_final.csv").read_text() == to_csv(summary_rows(tmp_path), "final")
         await pilot.press("b")
         await settle(pilot)
@@ -354,7 +355,7 @@ async def test_summary_shows_finished_runs_and_exports(tmp_path: Path) -> None:
         (bad / "summary.json").unlink()
         best_cells = aggregate(collect(tmp_path), "best")
         rows = [[str(c) for c in table.get_row_at(i)] for i in range(table.row_count)]
-        assert rows[0][5].startswith(f"{best_cells[0].success_mean:.3f}")
+        assert rows[0][4].startswith(f"{best_cells[0].success_mean:.3f}")
 
 
 async def test_detail_curves_config_log_and_evaluate(tmp_path: Path, one_torch_thread: None) -> None:

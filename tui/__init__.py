@@ -11,8 +11,14 @@ from pathlib import Path
 __all__ = ["run_app"]
 
 
-def run_app(root: Path, refresh_interval: float = 1.0, limit: int | None = None, data_dir: Path | None = None) -> None:
-    """Run the app on ``root`` until the user quits."""
+def run_app(
+    root: Path,
+    refresh_interval: float = 1.0,
+    limit: int | None = None,
+    data_dir: Path | None = None,
+    cost_box: str = "paper",
+) -> None:
+    """Run the app on ``root`` until the user quits (``cost_box``: the summary's first box)."""
     from .app import RbslApp
 
-    RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True).run()
+    RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True, cost_box=cost_box).run()

@@ -117,9 +117,12 @@ class RbslApp(App[None]):
         data_dir: Path | None = None,
         *,
         freeze_gc: bool = False,
+        cost_box: str = "paper",
     ) -> None:
         super().__init__()
         self.freeze_gc = freeze_gc
+        #: The summary screen's first cost box (``rbsl-lab tui --cost-box``).
+        self.cost_box = cost_box
         self.root = root
         self.refresh_interval = refresh_interval
         self.data_dir = data_dir

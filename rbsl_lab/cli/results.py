@@ -80,7 +80,8 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
             from rbsl_lab.viz.figures.curves import tradeoff_curves
             from rbsl_lab.viz.figures.output import write_figure
 
-            fig = tradeoff_curves(points)  # plotly.js once per folder, shared with rbsl-lab plot's figures
+            # plotly.js once per folder, shared with rbsl-lab plot's figures
+            fig = tradeoff_curves(points, args.cost_box)
             written += write_figure(fig, out / "tradeoff_limits.html", plotlyjs="directory", png=not args.no_png)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0

@@ -24,7 +24,7 @@ def _cmd_tui(args: argparse.Namespace) -> int:
 
     # rbsl_lab.tui is the checkout's tui/ folder, mapped into the package when installed
     run_app = importlib.import_module("rbsl_lab.tui").run_app
-    run_app(root, args.refresh, args.workers, Path(args.data_dir) if args.data_dir else None)
+    run_app(root, args.refresh, args.workers, Path(args.data_dir) if args.data_dir else None, args.cost_box)
     return 0
 
 
@@ -37,4 +37,7 @@ def register(sub: Subparsers) -> None:
     )
     tu.add_argument("--data-dir", default=None, help="dataset folder for new runs (default: the shipped datasets/)")
     tu.add_argument("--refresh", type=float, default=1.0, help="seconds between rescans of the root (default 1)")
+    from rbsl_lab.cli.results import add_cost_box
+
+    add_cost_box(tu)
     tu.set_defaults(func=_cmd_tui)

@@ -223,11 +223,12 @@ def tradeoff(cells: list[Cell], paper: bool = True) -> go.Figure:
     return fig
 
 
-def tradeoff_curves(points: list[Point]) -> go.Figure:
+def tradeoff_curves(points: list[Point], cost_box: str = "paper") -> go.Figure:
     """RbSL's success/cost curve over switching limits against the other algorithms, a panel per cell.
 
     Args:
         points: :func:`rbsl_lab.tradeoff.tradeoff_points` (means and population stds over seeds).
+        cost_box: The box of the points' costs (named on the cost axis).
 
     Returns:
         One panel per (task, mixture): RbSL's limits joined by a line (each labelled ``l``),
@@ -281,8 +282,7 @@ def tradeoff_curves(points: list[Point]) -> go.Figure:
                 col=col,
             )
             shown.add(name)
-    box = cells[0].box if cells else "paper"
-    fig.update_xaxes(title_text=f"cost return (violating steps per episode, {box}'s box)")
+    fig.update_xaxes(title_text=f"cost return (violating steps per episode, {cost_box}'s box)")
     fig.update_yaxes(title_text="success rate", range=[-0.05, 1.05])
     fig.update_layout(
         title="RbSL over its limit l vs the others (final checkpoints, mean ± std)",
