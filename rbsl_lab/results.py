@@ -475,7 +475,14 @@ def format_table(cells: list[Cell], which: str = "final") -> str:
             f"{spread(c.other_cost_mean, c.other_cost_std, n, 2):>16}"
             f"{c.recovery_frac:>10.3f}{c.progress_mean:>10.3f}   {ps}"
         )
-    return "\n".join(lines + notes)
+    return "\n".join(lines + notes + [COLUMN_LEGEND])
+
+
+#: The line under :func:`format_table` that says what its less obvious columns hold.
+COLUMN_LEGEND = (
+    "recovery: share of steps where RbSL's recovery policy acted; progress: mean share of the start-to-goal "
+    "distance covered (1 = on the goal)"
+)
 
 
 #: The columns of :func:`format_curve`: metric key -> (header, format).

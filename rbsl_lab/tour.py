@@ -94,12 +94,16 @@ def tour_task(
 
 
 def format_rows(rows: Iterable[TourRow]) -> str:
-    """The tour's results as a plain-text table."""
-    lines = [f"{'task':<22}{'policy':<8}{'episodes':>9}{'success':>9}{'cost return':>13}{'episodes w/ violation':>23}"]
+    """The tour's results as a plain-text table, its columns explained under it."""
+    lines = [f"{'task':<22}{'policy':<8}{'episodes':>9}{'success':>9}{'cost return':>13}{'share w/ violation':>20}"]
     for r in rows:
         lines.append(
-            f"{r.task:<22}{r.policy:<8}{r.episodes:>9}{r.success:>9.2f}{r.cost_return:>13.2f}{r.violation_share:>23.2f}"
+            f"{r.task:<22}{r.policy:<8}{r.episodes:>9}{r.success:>9.2f}{r.cost_return:>13.2f}{r.violation_share:>20.2f}"
         )
+    lines.append(
+        "cost return: violating steps per episode (the paper's box); share w/ violation: the share of episodes "
+        "with at least one"
+    )
     return "\n".join(lines)
 
 

@@ -195,6 +195,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Under the demo's table: why its costs are far above the paper's Table I.
+DEMO_COST_NOTE = (
+    "Why these costs are far above the paper's: the tiny preset trains 3,000 goal-side updates on 500+500\n"
+    "episodes, and the paper's box (the default) counts far more steps than the release's box, which the\n"
+    "paper's Table I was measured on (the shipped Push expert: 6.48 violations per episode on the paper's box,\n"
+    '0.11 on the release\'s). README, "Results": both boxes, cell by cell.'
+)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -225,6 +234,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                 train(cfg, run_dir, on_cycle=on_cycle)
     print()
     print(format_table(aggregate(collect(root))))
+    print(DEMO_COST_NOTE)
     print(f"\nrun directories under {root}/ (rbsl-lab eval DIR, rbsl-lab table {root})")
     return 0
 
