@@ -335,3 +335,35 @@ def render_table(
         return format_table(cells, which) + "\n"
     rows = marked_rows(cells)
     return {"markdown": to_markdown, "csv": to_csv, "latex": to_latex}[fmt](rows, which)
+
+
+def to_gap_markdown(rows: list[SummaryRow]) -> str:
+    """Each cell's cost on both boxes beside the paper's Table I: how much of the gap the box explains.
+
+    One line per cell that the paper's Table I has (the paper variant): our success, our cost
+    return on the paper's box and on the release's box (the box Table I was measured on), the
+    paper's success and cost, and our release-box cost as a multiple of the paper's. A cost not
+    measured on a box (a run from before both boxes were stored) shows ``-``.
+
+    Args:
+        rows: :func:`summary_rows` (or :func:`marked_rows`) on either box.
+    """
+    lines = [
+        "| cell | algorithm | config | seeds | success | cost, paper's box | cost, release's box "
+        "| paper: success / cost | release-box cost / paper's |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        c, p = r.cell, r.paper
+        if p is None:
+            continue
+        n = len(c.seeds)
+        paper_box = (c.cost_mean, c.cost_std) if c.box == "paper" else (c.other_cost_mean, c.other_cost_std)
+        release_box = (c.cost_mean, c.cost_std) if c.box == "release" else (c.other_cost_mean, c.other_cost_std)
+        ratio = "-" if release_box[0] != release_box[0] or p.cost <= 0 else f"{release_box[0] / p.cost:.1f}x"
+        lines.append(
+            f"| {TASK_TITLES.get(c.task, c.task)} {c.mix} | {PAPER_NAMES.get(c.algo, c.algo)} | {r.config} | {n} "
+            f"| {spread(c.success_mean, c.success_std, n, 3, ' ± ')} | {spread(*paper_box, n, 2, ' ± ')} "
+            f"| {spread(*release_box, n, 2, ' ± ')} | {p.success:.3f} / {p.cost:.3f} | {ratio} |"
+        )
+    return "\n".join(lines) + "\n"
