@@ -73,7 +73,11 @@ def check(text: str, root: Path = ROOT) -> list[str]:
 
 def rewrite(text: str, root: Path = ROOT) -> str:
     """``text`` with every generated block rendered afresh."""
-    return BLOCK.sub(lambda m: f"<!-- generated: {m['spec']} -->\n{render(m['spec'], root)}<!-- end generated -->", text)
+
+    def block(m: re.Match[str]) -> str:
+        return f"<!-- generated: {m['spec']} -->\n{render(m['spec'], root)}<!-- end generated -->"
+
+    return BLOCK.sub(block, text)
 
 
 def main(argv: list[str]) -> int:
