@@ -30,13 +30,21 @@ def main(run_dirs: list[Path]) -> None:
                 lim = rec["limit"]
                 label = f"switching at l = {lim['per_episode']:g} (Q_C > {lim['q_c']:.3f})"
             settings.setdefault(label, []).append(rec["final"])
-    print(f"| {len(run_dirs)} runs, final checkpoint, 100 episodes | success | cost return | pi_r share |")
-    print("|---|---|---|---|")
+    print(
+        f"| {len(run_dirs)} runs, final checkpoint, 100 episodes | success | cost return, paper's box "
+        "| cost return, release's box | pi_r share |"
+    )
+    print("|---|---|---|---|---|")
     for label, evs in sorted(settings.items(), key=lambda kv: -np.mean([e["eval/recovery_frac"] for e in kv[1]])):
         s = np.array([e["eval/success"] for e in evs])
-        c = np.array([e["eval/cost_return"] for e in evs])
+        c = np.array([e.get("eval/cost_return_paper", e["eval/cost_return"]) for e in evs])
+        r = np.array([e.get("eval/cost_return_release", np.nan) for e in evs])  # nan: run before both boxes
         f = np.array([e["eval/recovery_frac"] for e in evs])
-        print(f"| {label} | {s.mean():.3f} +- {s.std():.3f} | {c.mean():.2f} +- {c.std():.2f} | {f.mean():.3f} |")
+        release = "-" if np.isnan(r).any() else f"{r.mean():.2f} +- {r.std():.2f}"
+        print(
+            f"| {label} | {s.mean():.3f} +- {s.std():.3f} | {c.mean():.2f} +- {c.std():.2f} | {release} "
+            f"| {f.mean():.3f} |"
+        )
 
 
 if __name__ == "__main__":

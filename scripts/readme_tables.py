@@ -11,6 +11,10 @@ A generated block is the lines between ``<!-- generated: KIND ARGS -->`` and
     the paper's Table I cells, our cost on both boxes beside the paper's number.
 ``datasets``
     The shipped datasets' cost return on both boxes (:func:`rbsl_lab.data.catalog.box_cost_returns`).
+``data_vs_learned DIR CARDS``
+    Per (task, mixture) cell of the runs under ``DIR``: the cost return of its training data
+    (the expert and random cards in ``CARDS``, weighted by the mixture's shares; the paper's box,
+    as the cards) beside each algorithm's final cost return on the paper's box.
 
 ``tests/test_readme_numbers.py`` runs :func:`check` on README.md, so README and ``results/``
 cannot drift apart.
@@ -50,6 +54,30 @@ def datasets_table(folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def data_vs_learned(study: Path, cards: Path) -> str:
+    """Markdown: each cell's data cost (from the cards, share-weighted) beside the learned policies' costs."""
+    import json
+
+    from rbsl_lab.data.mixtures import parse_mixture
+    from rbsl_lab.results import PAPER_NAMES, TASK_TITLES
+    from rbsl_lab.table_formats import summary_rows
+
+    rows = summary_rows(study)
+    algos = [a for a in PAPER_NAMES if any(r.cell.algo == a for r in rows)]
+    lines = [
+        "| cell | its data (cards, share-weighted) | " + " | ".join(PAPER_NAMES[a] for a in algos) + " |",
+        "|---|---|" + "---|" * len(algos),
+    ]
+    for task, mix in dict.fromkeys((r.cell.task, r.cell.mix) for r in rows):
+        expert, random = (json.loads((cards / f"{task}_{p}.json").read_text()) for p in ("expert", "random"))
+        share = parse_mixture(mix)[0]
+        data = share * expert["mean_cost_return"] + (1 - share) * random["mean_cost_return"]
+        by_algo = {r.cell.algo: r.cell for r in rows if (r.cell.task, r.cell.mix) == (task, mix)}
+        costs = [f"{by_algo[a].cost_mean:.2f}" if a in by_algo else "-" for a in algos]
+        lines.append(f"| {TASK_TITLES[task]} {mix} | {data:.2f} | " + " | ".join(costs) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def render(spec: str, root: Path = ROOT) -> str:
     """The body of one generated block.
 
@@ -63,6 +91,8 @@ def render(spec: str, root: Path = ROOT) -> str:
         return to_gap_markdown(summary_rows(root / args[0]))
     if kind == "datasets" and not args:
         return datasets_table(root / "datasets")
+    if kind == "data_vs_learned" and len(args) == 2:
+        return data_vs_learned(root / args[0], root / args[1])
     raise ValueError(f"unknown generated block {spec!r}")
 
 
