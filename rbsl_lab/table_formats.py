@@ -266,10 +266,13 @@ def to_latex(rows: list[SummaryRow], which: str) -> str:
     for r in rows:
         lines_by_cell.setdefault((r.cell.task, r.cell.mix), {})[(r.cell.algo, r.cell.variant, r.config)] = r
 
+    several = len({k[2] for k in columns}) > 1  # name the config only where the table holds several
+
     def name(key: tuple[str, str, str]) -> str:
         algo, variant, config = key
         label = PAPER_NAMES.get(algo, algo)
-        return _tex(" ".join(x for x in (label, "" if variant == "paper" else variant, config) if x))
+        parts = (label, "" if variant == "paper" else variant, config if several else "")
+        return _tex(" ".join(x for x in parts if x))
 
     out = [
         f"% Table I layout, {title(which)}; mean $\\pm$ std over seeds; (paper's number); "

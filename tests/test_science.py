@@ -55,14 +55,15 @@ def test_table_latex_is_the_papers_wide_layout(capsys: pytest.CaptureFixture[str
     code, tex, _ = run_cli(["table", str(PUBLISHED), "--format", "latex"], capsys)
     assert code == 0
     lines = tex.splitlines()
-    assert lines[1] == "\\begin{tabular}{ll" + "rr" * 5 + "}" and lines[-1] == "\\end{tabular}"
+    assert "paper's box" in lines[1]  # which box the costs are on
+    assert lines[2] == "\\begin{tabular}{ll" + "rrr" * 5 + "}" and lines[-1] == "\\end{tabular}"
     body = [line for line in lines if line.startswith("ReachObstacle")]
     assert len(body) == 1
     cols = body[0].removesuffix(" \\\\").split(" & ")
-    assert len(cols) == 2 + 2 * 5  # task, mix, then success and cost per algorithm
-    assert lines[3].count("\\multicolumn{2}{c}") == 5 and "AM-lag" in lines[3] and "RbSL" in lines[3]
+    assert len(cols) == 2 + 3 * 5  # task, mix, then success and cost on both boxes per algorithm
+    assert lines[4].count("\\multicolumn{3}{c}") == 5 and "AM-lag" in lines[4] and "RbSL" in lines[4]
     rbsl = next(c for c in aggregate(collect(PUBLISHED)) if c.algo == "rbsl")
-    assert cols[-2] == f"{rbsl.success_mean:.3f} $\\pm$ {rbsl.success_std:.3f} (1.000)"
+    assert cols[-3] == f"{rbsl.success_mean:.3f} $\\pm$ {rbsl.success_std:.3f} (1.000)"
     assert sum(col.count("\\textbf{") for col in cols) == 2  # one best success, one lowest cost
 
 
