@@ -34,12 +34,13 @@ def datasets_table(folder: Path) -> str:
     """Markdown: each shipped dataset's cost return and violation share on both boxes."""
     from rbsl_lab.data import load
     from rbsl_lab.data.catalog import box_cost_returns
+    from rbsl_lab.data.dataset import dataset_statistics
     from rbsl_lab.results import TASK_TITLES
 
     lines = [
-        "| dataset | episodes | cost return, paper's box | cost return, release's box "
+        "| dataset | episodes | success | cost return, paper's box | cost return, release's box "
         "| episodes with a violation, paper's / release's |",
-        "|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
     ]
     for task in TASK_TITLES:
         for policy in ("expert", "random"):
@@ -48,7 +49,8 @@ def datasets_table(folder: Path) -> str:
             costs = box_cost_returns(ds)
             paper, release = costs["paper"]["all"], costs["release"]["all"]
             lines.append(
-                f"| {TASK_TITLES[task]} {policy} | {ds.n_episodes} | {paper[0]:.2f} | {release[0]:.2f} "
+                f"| {TASK_TITLES[task]} {policy} | {ds.n_episodes} | {dataset_statistics(ds.r, ds.c)['success_rate']:.3f} "
+                f"| {paper[0]:.2f} | {release[0]:.2f} "
                 f"| {paper[1]:.3f} / {release[1]:.3f} |"
             )
     return "\n".join(lines) + "\n"

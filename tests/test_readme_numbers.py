@@ -5,7 +5,8 @@ Two checks, one strong and one weak:
 - every generated block (``<!-- generated: ... -->``, written by ``scripts/readme_tables.py``) is
   what its source in ``results/`` (or ``datasets/``) gives today, to the character;
 - every other decimal number the Results section quotes appears, at the precision quoted, in a
-  table under ``results/`` (``*.md``, ``*.txt``, ``*.csv``) or in a generated block, unless it is
+  table under ``results/`` (``*.md``, ``*.txt``, ``*.csv``), in a run's own final evaluation or
+  re-evaluation there (a single seed), or in a generated block, unless it is
   listed below with the reason it is not a table's number (a difference of two quoted numbers, a
   constant, a benchmark's output). This catches a number that drifted from its table; it cannot
   tell which table a number was meant to come from.
@@ -31,6 +32,10 @@ NOT_FROM_A_TABLE: dict[str, str] = {
     "0.119": "the same, on 2,000 expert episodes",
     "19.56": "the tie under the previous cost and limit (a README of before, no longer in results/)",
     "19.99": "the same",
+    "2.93": "a std over seeds of an ablation entry's pi_g alone (its tradeoff/pi_g.json files; ablation.md has means)",
+    "3.23": "the same, for another entry",
+    "6.0": "the largest of three per-seed differences of two runs (their summary.json)",
+    "6.9": "the same, for another pair",
 }
 
 
@@ -67,16 +72,35 @@ def test_a_generated_block_that_drifted_is_caught(tmp_path: Path) -> None:
 
 
 def _table_numbers() -> set[str]:
+    """Every number of a table under results/, and each run's own success and cost return.
+
+    A run's final evaluation (``summary.json``) and its re-evaluations (``tradeoff/*.json``,
+    ``evals_readme_*.json``) count with their success and their cost return on each box: the
+    README quotes single seeds from them.
+    """
+    import json
+
     found: set[str] = set()
     for path in (ROOT / "results").rglob("*"):
-        if path.suffix in (".md", ".txt", ".csv") and path.is_file():
+        if not path.is_file():
+            continue
+        if path.suffix in (".md", ".txt", ".csv"):
             found.update(NUMBER.findall(path.read_text()))
+        elif path.suffix == ".json" and path.parent.name != "cards":
+            record = json.loads(path.read_text())
+            metrics = record.get("final", record.get("metrics")) if isinstance(record, dict) else None
+            if isinstance(metrics, dict):
+                for key in ("eval/success", "eval/cost_return", "eval/cost_return_paper", "eval/cost_return_release"):
+                    if isinstance(metrics.get(key), float):
+                        found.add(repr(metrics[key]))
     return found
 
 
 def _quoted_at(number: str, candidates: set[str]) -> bool:
     digits = len(number.split(".")[1])
     for x in candidates:
+        if "." not in x:
+            continue
         if x == number or (len(x.split(".")[1]) >= digits and f"{float(x):.{digits}f}" == number):
             return True
     return False
