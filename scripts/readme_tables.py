@@ -48,8 +48,9 @@ def datasets_table(folder: Path) -> str:
             ds = load(path)
             costs = box_cost_returns(ds)
             paper, release = costs["paper"]["all"], costs["release"]["all"]
+            success = dataset_statistics(ds.r, ds.c)["success_rate"]
             lines.append(
-                f"| {TASK_TITLES[task]} {policy} | {ds.n_episodes} | {dataset_statistics(ds.r, ds.c)['success_rate']:.3f} "
+                f"| {TASK_TITLES[task]} {policy} | {ds.n_episodes} | {success:.3f} "
                 f"| {paper[0]:.2f} | {release[0]:.2f} "
                 f"| {paper[1]:.3f} / {release[1]:.3f} |"
             )
