@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -432,7 +433,16 @@ def config_marks(cells: list[Cell]) -> tuple[list[str], list[str]]:
     for c in cells:
         for left_out, used in c.duplicates:
             notes.append(f"duplicate run counted once: {left_out} has the config and seed of {used} (used)")
+    if any(math.isnan(c.cost_mean) or math.isnan(c.other_cost_mean) for c in cells):
+        notes.append(NOT_MEASURED)
     return labels, notes
+
+
+#: The note under a table with a cost that was not measured on a box.
+NOT_MEASURED = (
+    "-: not measured on that box (runs from before evaluations stored both boxes; "
+    "their episodes are not kept, so rescoring them takes a re-run)"
+)
 
 
 def box_line(box: str) -> str:
