@@ -15,6 +15,9 @@ A generated block is the lines between ``<!-- generated: KIND ARGS -->`` and
     Per (task, mixture) cell of the runs under ``DIR``: the cost return of its training data
     (the expert and random cards in ``CARDS``, weighted by the mixture's shares; the paper's box,
     as the cards) beside each algorithm's final cost return on the paper's box.
+``data_vs_learned_release DIR DATASETS``
+    The same on the release's box: the data's cost recomputed from the datasets in ``DATASETS``
+    (``<task>_expert.npz``, ``<task>_random.npz``), the policies' from their release-box figures.
 
 ``tests/test_readme_numbers.py`` runs :func:`check` on README.md, so README and ``results/``
 cannot drift apart.
@@ -81,6 +84,32 @@ def data_vs_learned(study: Path, cards: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def data_vs_learned_release(study: Path, datasets: Path) -> str:
+    """Markdown: :func:`data_vs_learned` on the release's box (the data recomputed from the arrays)."""
+    from rbsl_lab.data import load
+    from rbsl_lab.data.catalog import box_cost_returns
+    from rbsl_lab.data.mixtures import parse_mixture
+    from rbsl_lab.results import PAPER_NAMES, TASK_TITLES
+    from rbsl_lab.table_formats import summary_rows
+
+    rows = summary_rows(study, cost_box="release")
+    algos = [a for a in PAPER_NAMES if any(r.cell.algo == a for r in rows)]
+    lines = [
+        "| cell, release's box | its data (share-weighted) | " + " | ".join(PAPER_NAMES[a] for a in algos) + " |",
+        "|---|---|" + "---|" * len(algos),
+    ]
+    for task, mix in dict.fromkeys((r.cell.task, r.cell.mix) for r in rows):
+        expert, random = (
+            box_cost_returns(load(datasets / f"{task}_{p}.npz"))["release"]["all"][0] for p in ("expert", "random")
+        )
+        share = parse_mixture(mix)[0]
+        by_algo = {r.cell.algo: r.cell for r in rows if (r.cell.task, r.cell.mix) == (task, mix)}
+        costs = [f"{by_algo[a].cost_mean:.2f}" if a in by_algo else "-" for a in algos]
+        data = share * expert + (1 - share) * random
+        lines.append(f"| {TASK_TITLES[task]} {mix} | {data:.2f} | " + " | ".join(costs) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def render(spec: str, root: Path = ROOT) -> str:
     """The body of one generated block.
 
@@ -96,6 +125,8 @@ def render(spec: str, root: Path = ROOT) -> str:
         return datasets_table(root / "datasets")
     if kind == "data_vs_learned" and len(args) == 2:
         return data_vs_learned(root / args[0], root / args[1])
+    if kind == "data_vs_learned_release" and len(args) == 2:
+        return data_vs_learned_release(root / args[0], root / args[1])
     raise ValueError(f"unknown generated block {spec!r}")
 
 

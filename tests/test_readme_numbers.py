@@ -36,6 +36,12 @@ NOT_FROM_A_TABLE: dict[str, str] = {
     "3.23": "the same, for another entry",
     "6.0": "the largest of three per-seed differences of two runs (their summary.json)",
     "6.9": "the same, for another pair",
+    "0.097": "a difference of two quoted numbers (0.897 - 0.800)",
+    "0.52": "a difference of two quoted numbers (9.52 - 9.00)",
+    "0.54": "a difference of two quoted numbers (5.90 - 5.36)",
+    "0.66": "a difference of two quoted numbers (1.52 - 0.86)",
+    "0.277": "the earlier ReachObstacle 0.1-0.9 runs' GoFAR (replaced in results/readme/reach; in git history)",
+    "1.52": "the earlier runs' AM-lag (the same)",
 }
 
 
