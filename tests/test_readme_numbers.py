@@ -40,6 +40,8 @@ NOT_FROM_A_TABLE: dict[str, str] = {
     "0.52": "a difference of two quoted numbers (9.52 - 9.00)",
     "0.54": "a difference of two quoted numbers (5.90 - 5.36)",
     "0.66": "a difference of two quoted numbers (1.52 - 0.86)",
+    "9.05": "a difference of two quoted numbers (13.45 - 4.40)",
+    "7.32": "a difference of two quoted numbers (8.09 - 0.77)",
     "0.277": "the earlier ReachObstacle 0.1-0.9 runs' GoFAR (replaced in results/readme/reach; in git history)",
     "1.52": "the earlier runs' AM-lag (the same)",
 }
