@@ -8,7 +8,6 @@ time, so a refresh of hundreds of runs reads only what changed.
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import time
@@ -51,7 +50,6 @@ class RunRow:
         cost_limit: The run's constraint limit l (violations per episode), if known.
         starting: The app started its process and the run has not claimed its directory yet.
         started: When the run's current (or last) session started (seconds since the epoch).
-        overrides: The config's non-default fields, ``field=value`` pairs (``""`` for none).
     """
 
     key: str
@@ -73,7 +71,6 @@ class RunRow:
     cost_limit: float | None = None
     starting: bool = False
     started: float | None = None
-    overrides: str = ""
 
     @property
     def progress(self) -> float:
@@ -245,7 +242,6 @@ class RunScanner:
             error=error,
             cost_limit=cfg.get("cost_limit"),
             started=st.started,
-            overrides=overrides_text(cfg),
         )
 
     def scan(self) -> list[RunRow]:
@@ -288,21 +284,3 @@ def filter_rows(rows: list[RunRow], task: str = "", algo: str = "", state: str =
         and (not state or r.state == state)
         and all(w in r.haystack() for w in words)
     ]
-
-
-def overrides_text(cfg: dict[str, Any]) -> str:
-    """A config dict's non-default fields as ``field=value`` pairs; ``""`` for none or an unreadable config."""
-    try:
-        return _overrides_text(json.dumps(cfg, sort_keys=True))
-    except (TypeError, ValueError):
-        return ""
-
-
-@functools.lru_cache(maxsize=4096)
-def _overrides_text(config_json: str) -> str:
-    from rbsl_lab.algos.config import TrainConfig, config_overrides, format_overrides
-
-    try:
-        return format_overrides(config_overrides(TrainConfig.from_dict(json.loads(config_json))))
-    except (ValueError, TypeError, KeyError):
-        return ""

@@ -33,18 +33,12 @@ STATE_STYLES: dict[str, str] = {
 }
 #: column key -> header, in table order; the compact set fits 80 columns (the id names the rest).
 COLUMNS: dict[str, str] = {
-    "id": "id", "algo": "algo", "task": "task", "mix": "mix", "seed": "seed", "preset": "config",
+    "id": "id", "algo": "algo", "task": "task", "mix": "mix", "seed": "seed", "preset": "preset",
     "variant": "variant", "status": "status", "progress": "progress", "success": "success",
     "cost": "cost ret", "elapsed": "elapsed",
 }  # fmt: skip
-COMPACT: tuple[str, ...] = ("id", "preset", "status", "progress", "success", "cost", "elapsed")
-MEDIUM: tuple[str, ...] = (
-    "id", "algo", "task", "mix", "seed", "preset", "status", "progress", "success", "cost", "elapsed",
-)  # fmt: skip
-#: The longest config shown in a cell; the line under the table has the highlighted run's whole config.
-CONFIG_WIDTH = 18
-#: Narrower configs in the smaller column sets (compact: the preset and a ``*`` for overrides).
-CONFIG_WIDTHS: dict[tuple[str, ...], int] = {COMPACT: 6, MEDIUM: 12}
+COMPACT: tuple[str, ...] = ("id", "status", "progress", "success", "cost", "elapsed")
+MEDIUM: tuple[str, ...] = ("id", "algo", "task", "mix", "seed", "status", "progress", "success", "cost", "elapsed")
 MEDIUM_AT, WIDE_AT = 100, 140
 
 
@@ -71,7 +65,7 @@ def cells(row: RunRow, columns: tuple[str, ...]) -> list[Any]:
         "task": row.task,
         "mix": row.mix,
         "seed": "?" if row.seed < 0 else str(row.seed),
-        "preset": config_text(row, CONFIG_WIDTHS.get(columns, CONFIG_WIDTH)),
+        "preset": row.preset,
         "variant": row.variant,
         "status": Text(row.state, style=STATE_STYLES.get(row.state, "")),
         "progress": progress_text(row),
@@ -80,25 +74,6 @@ def cells(row: RunRow, columns: tuple[str, ...]) -> list[Any]:
         "elapsed": Text(format_elapsed(row.elapsed), justify="right"),
     }
     return [values[c] for c in columns]
-
-
-def config_text(row: RunRow, width: int = CONFIG_WIDTH) -> str:
-    """The run's preset and its non-default fields (``smoke cycles=40``), cut to ``width`` with ``…``.
-
-    At a width below 10 only the preset shows, with ``*`` where the run has overrides (the line
-    under the table names them, :func:`config_info`).
-    """
-    if width < 10:
-        return row.preset + ("*" if row.overrides else "")
-    text = f"{row.preset} {row.overrides}".strip()
-    return text if len(text) <= width else text[: width - 1] + "…"
-
-
-def config_info(row: RunRow) -> Text:
-    """The highlighted run's whole config, first on the line under the table: ``smoke cycles=40 · ``."""
-    return Text(f"{row.preset} {row.overrides}".rstrip(), style="bold yellow" if row.overrides else "bold").append(
-        " · "
-    )
 
 
 class RunsScreen(Screen[None]):
@@ -262,7 +237,7 @@ class RunsScreen(Screen[None]):
         row = self.current()
         text = Text()
         if row is not None:
-            text = config_info(row).append(str(row.path), style="dim")
+            text = Text(str(row.path), style="dim")
             if row.error:
                 text.append("  " + row.error, style=STATE_STYLES.get(row.state, "red"))
             elif row.eval_label != "-":
