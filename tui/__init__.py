@@ -17,6 +17,7 @@ def run_app(
     limit: int | None = None,
     data_dir: Path | None = None,
     notice: str | None = None,
+    cost_box: str = "paper",
 ) -> int:
     """Run the app on ``root`` until the user quits; returns the exit status (1: the app failed).
 
@@ -26,9 +27,10 @@ def run_app(
         limit: Runs at once (default: the cores).
         data_dir: ``--data-dir`` for new runs.
         notice: A line to show once the app is up (the root was created, say).
+        cost_box: The summary's first cost box (``paper`` or ``release``).
     """
     from .app import RbslApp
 
-    app = RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True, notice=notice)
+    app = RbslApp(root, refresh_interval, limit, data_dir, freeze_gc=True, notice=notice, cost_box=cost_box)
     app.run()
     return app.return_code or 0

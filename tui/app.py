@@ -119,10 +119,13 @@ class RbslApp(App[None]):
         *,
         freeze_gc: bool = False,
         notice: str | None = None,
+        cost_box: str = "paper",
     ) -> None:
         super().__init__()
         self.freeze_gc = freeze_gc
         self.notice = notice
+        #: The summary screen's first cost box (``rbsl-lab tui --cost-box``).
+        self.cost_box = cost_box
         self.root = root
         self.refresh_interval = refresh_interval
         self.data_dir = data_dir

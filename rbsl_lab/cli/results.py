@@ -24,7 +24,13 @@ def _cmd_table(args: argparse.Namespace) -> int:
     rows = collect(root)  # one line naming a damaged summary.json
     if not rows:
         raise RunDirError(f"{root}: holds no finished run (no summary.json below it)")
-    sys.stdout.write(render_table(rows, args.format, args.which))
+    if args.where:
+        from rbsl_lab.results import filter_rows
+
+        rows = filter_rows(rows, args.where)  # one line naming a bad condition
+        if not rows:
+            raise RunDirError(f"{root}: no finished run matches --where {' '.join(args.where)}")
+    sys.stdout.write(render_table(rows, args.format, args.which, args.cost_box))
     return 0
 
 
@@ -53,8 +59,8 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
     with tqdm(total=len(rbsl) * (len(limits) + 1) * args.episodes, desc="tradeoff", unit="ep", disable=None) as bar:
         for run in rbsl:
             evaluate_limits(run, limits, args.episodes, force=args.force, on_episodes=bar.update)
-    points = tradeoff_points(study)
-    text = to_markdown(points)
+    points = tradeoff_points(study, args.cost_box)
+    text = to_markdown(points, args.cost_box)
     print(text)
     if args.out:
         from rbsl_lab.paths import atomic_write_bytes
@@ -67,7 +73,8 @@ def _cmd_tradeoff(args: argparse.Namespace) -> int:
             from rbsl_lab.viz.figures.curves import tradeoff_curves
             from rbsl_lab.viz.figures.output import write_figure
 
-            fig = tradeoff_curves(points)  # plotly.js once per folder, shared with rbsl-lab plot's figures
+            # plotly.js once per folder, shared with rbsl-lab plot's figures
+            fig = tradeoff_curves(points, args.cost_box)
             written += write_figure(fig, out / "tradeoff_limits.html", plotlyjs="directory", png=not args.no_png)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
@@ -112,6 +119,16 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_cost_box(parser: argparse.ArgumentParser) -> None:
+    """``--cost-box paper|release``: which box a table's or figure's costs are on."""
+    parser.add_argument(
+        "--cost-box",
+        choices=["paper", "release"],
+        default="paper",
+        help="costs on the paper's box (default; section V-A) or the release's (the box of the paper's Table I)",
+    )
+
+
 def register(sub: Subparsers) -> None:
     """Add ``table``, ``curve``, ``tradeoff`` and ``ablation``."""
     tb = sub.add_parser("table", help="Table I layout of the finished runs below a folder, beside the paper's")
@@ -122,6 +139,14 @@ def register(sub: Subparsers) -> None:
         choices=["text", "markdown", "csv", "latex"],
         default="text",
         help="text (default: every column), markdown, csv (plain numbers) or latex (the paper's wide layout)",
+    )
+    add_cost_box(tb)
+    tb.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="only runs whose config has this value (any config field, e.g. preset=small; repeatable)",
     )
     tb.set_defaults(func=_cmd_table)
 
@@ -140,6 +165,7 @@ def register(sub: Subparsers) -> None:
     to.add_argument("--out", default=None, metavar="DIR", help="also write tradeoff.md, .csv and the plotly figure")
     to.add_argument("--no-plot", action="store_true", help="no figure (tables only)")
     to.add_argument("--no-png", action="store_true", help="HTML figure only")
+    add_cost_box(to)
     to.set_defaults(func=_cmd_tradeoff)
 
     ab = sub.add_parser("ablation", help="RbSL with each of its parts switched off alone (trains what is missing)")

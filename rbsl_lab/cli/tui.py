@@ -65,7 +65,9 @@ def _cmd_tui(args: argparse.Namespace) -> int:
 
     # rbsl_lab.tui is the checkout's tui/ folder, mapped into the package when installed
     run_app = importlib.import_module("rbsl_lab.tui").run_app
-    code: int = run_app(root, args.refresh, args.workers, Path(args.data_dir) if args.data_dir else None, notice)
+    code: int = run_app(
+        root, args.refresh, args.workers, Path(args.data_dir) if args.data_dir else None, notice, args.cost_box
+    )
     return code
 
 
@@ -86,4 +88,7 @@ def register(sub: Subparsers) -> None:
     )
     tu.add_argument("--data-dir", default=None, help="dataset folder for new runs (default: the shipped datasets/)")
     tu.add_argument("--refresh", type=float, default=1.0, help="seconds between rescans of the root (default 1)")
+    from rbsl_lab.cli.results import add_cost_box
+
+    add_cost_box(tu)
     tu.set_defaults(func=_cmd_tui)

@@ -51,7 +51,14 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from rbsl_lab.viz.figures import plot_runs, png_available
 
-    written = plot_runs(Path(args.root), Path(args.out), args.which, png=not args.no_png, standalone=args.standalone)
+    written = plot_runs(
+        Path(args.root),
+        Path(args.out),
+        args.which,
+        png=not args.no_png,
+        standalone=args.standalone,
+        cost_box=args.cost_box,
+    )
     for path in written:
         print(f"wrote {path}")
     if not args.no_png and not png_available():
@@ -87,4 +94,7 @@ def register(sub: Subparsers) -> None:
         help="inline plotly.js in every HTML file (~4.7 MB each) so each works copied alone "
         "(default: one shared plotly.min.js beside them)",
     )
+    from rbsl_lab.cli.results import add_cost_box
+
+    add_cost_box(pl)
     pl.set_defaults(func=_cmd_plot)

@@ -334,7 +334,7 @@ class RunsScreen(Screen[None]):
         """Table I over the finished runs."""
         from .summary import SummaryScreen
 
-        self.app.push_screen(SummaryScreen())
+        self.app.push_screen(SummaryScreen(self.rbsl.cost_box))
 
     def action_datasets(self) -> None:
         """The datasets and their cards."""

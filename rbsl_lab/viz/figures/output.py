@@ -86,7 +86,9 @@ def png_available() -> bool:
     return False
 
 
-def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True, standalone: bool = False) -> list[Path]:
+def plot_runs(
+    root: Path, out: Path, which: str = "final", png: bool = True, standalone: bool = False, cost_box: str = "paper"
+) -> list[Path]:
     """Learning curves of every cell below ``root`` and the trade-off plot of all cells, into ``out``.
 
     Writes ``curves_<task>_<mix>.html`` per (task, mixture) cell and ``tradeoff.html``, sharing
@@ -99,6 +101,7 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True, sta
         which: ``"final"`` or ``"best"`` evaluation for the trade-off plot.
         png: Also write PNGs where possible.
         standalone: Inline plotly.js in every file (no shared ``plotly.min.js``).
+        cost_box: The box of the costs (``paper`` or ``release``).
 
     Returns:
         The files written.
@@ -124,7 +127,12 @@ def plot_runs(root: Path, out: Path, which: str = "final", png: bool = True, sta
     written: list[Path] = []
     js: str | bool = True if standalone else "directory"
     for (task, mix), dirs in sorted(cells.items()):
-        fig = learning_curves(curve_stats(dirs), title=f"{task} {mix}: learning curves (mean +- std over seeds)")
+        fig = learning_curves(
+            curve_stats(dirs, cost_box),
+            title=f"{task} {mix}: learning curves (mean +- std over seeds)",
+            cost_box=cost_box,
+        )
         written += write_figure(fig, out / f"curves_{task}_{mix}.html", plotlyjs=js, png=png)
-    written += write_figure(tradeoff(aggregate(rows, which)), out / "tradeoff.html", plotlyjs=js, png=png)
+    figure = tradeoff(aggregate(rows, which, cost_box))
+    written += write_figure(figure, out / "tradeoff.html", plotlyjs=js, png=png)
     return written
