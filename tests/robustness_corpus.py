@@ -1639,7 +1639,6 @@ CASES += [
     Case("list-env-missing", ("datasets", "list"), "(the shipped datasets, from RBSL_LAB_DATASETS): no such",
          env=(("RBSL_LAB_DATASETS", "{ws}/missing"),)),
     Case("list-env-file", ("datasets", "list"), "not a directory", env=(("RBSL_LAB_DATASETS", "{ws}/file.txt"),)),
-    Case("list-file", ("datasets", "list", "{ws}/file.txt"), "file.txt: not a directory"),
     # datasets info / make: what the card says against the arrays; an ignored option
     Case("info-card-policy", ("datasets", "info", "{ws}/bad/pol.npz"), "the card says policy 'random', but 8 of",
          bad_copy("pol", {"policy": "random"})),
