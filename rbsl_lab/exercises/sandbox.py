@@ -201,9 +201,12 @@ class Sandbox:
                 raise SandboxUnavailable(f"bubblewrap (bwrap) is not installed; install it with `{INSTALL_HINT}`")
             argv = [exe, "--unshare-all", "--uid", str(NOBODY), "--gid", str(NOBODY)]
             argv += ["--die-with-parent", "--new-session", "--clearenv"]
+            # The tmpfs /tmp first, the read-only binds over it: a checkout or venv that lives
+            # under /tmp (a CI clone, say) must stay visible inside.
+            argv += ["--proc", "/proc", "--dev", "/dev", "--tmpfs", "/tmp"]
             for p in _system_binds() + _package_binds():
                 argv += ["--ro-bind", str(p), str(p)]
-            argv += ["--proc", "/proc", "--dev", "/dev", "--tmpfs", "/tmp", "--bind", str(self.copy), INSIDE]
+            argv += ["--bind", str(self.copy), INSIDE]
             argv += ["--ro-bind", str(self.inputs), INPUTS, "--bind", str(self.outputs), OUTPUTS]
             argv += ["--remount-ro", "/", "--chdir", INSIDE]
             for key, value in env.items():
