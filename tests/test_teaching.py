@@ -249,6 +249,7 @@ def test_baseline_views() -> None:
 def test_results_views_tabulate_the_published_runs(capsys: pytest.CaptureFixture[str]) -> None:
     import numpy as np
 
+    from rbsl_lab.results import PAPER_NAMES
     from rbsl_lab.teaching.results_views import PUBLISHED_STUDY, results_view, shipped_results_dirs, shipped_runs
 
     assert shipped_results_dirs() == [PUBLISHED_STUDY]  # the README's study, committed
@@ -262,7 +263,7 @@ def test_results_views_tabulate_the_published_runs(capsys: pytest.CaptureFixture
         cost = np.mean([r["final"]["eval/cost_return"] for r in runs if r["algo"] == algo])
         line = next(x for x in table.splitlines() if f" {algo} " in x)
         assert f"{success:.3f}" in line and f"{cost:.2f}" in line
-        trace = next(t for t in fig.data if t.name == algo)
+        trace = next(t for t in fig.data if t.name == f"{PAPER_NAMES[algo]}: our runs (filled)")
         assert float(trace.x[0]) == pytest.approx(cost)
 
 

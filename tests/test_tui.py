@@ -747,12 +747,12 @@ async def test_datasets_screen_lists_cards(tmp_path: Path, monkeypatch: pytest.M
             ("shipped", "orphan.npz"), ("shipped", "reach_expert.npz"), ("shipped", "reach_random.npz"),
             ("local", "orphan.npz"), ("local", "reach_expert.npz"), ("local", "reach_random.npz"),
         ]  # fmt: skip
-        assert rows[0][2] == "no readable card"  # at 120 columns: source, file, policy, episodes, success, cost
-        assert rows[1][2:6] == ["expert", "500", "0.980", "3.10"]
+        assert rows[0][2] == "its card orphan.json is missing"  # at 120 columns: source, file, policy, episodes, success, cost
+        assert rows[1][2:6] == ["expert", "500", "0.984", "2.83"]
         table.move_cursor(row=1)
         await pilot.pause()
         card = str(screen.query_one("#card", Static).render())
-        assert card.startswith(str(shipped / "reach_expert.npz")) and "success_rate: 0.98" in card
+        assert card.startswith(str(shipped / "reach_expert.npz")) and "success_rate: 0.984" in card
 
 
 async def test_help_and_palette_cover_every_action(tmp_path: Path) -> None:

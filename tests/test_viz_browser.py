@@ -182,8 +182,10 @@ def test_a_multi_episode_page_shows_the_playing_episodes_growing_path(tmp_path: 
     anim = animate(eps)
     html = tmp_path / "two.html"
     html.write_text(page(anim))
-    moments = [300, 1200, 2400, 3000, 3900, 4800, 6200]
-    states = playback_states(html, moments, budget_ms=7000)
+    # On a loaded machine the page draws fewer frames and its clock runs behind virtual time:
+    # later probes make sure some land in the second episode all the same.
+    moments = [300, 1200, 2400, 3000, 3900, 4800, 6200, 8000, 10000, 12000]
+    states = playback_states(html, moments, budget_ms=12500)
     assert len(states) == len(moments), states
     times = np.array([t for ts in frame_times(anim) for t in ts])
     points = np.concatenate([np.concatenate([e.point, e.point[-1:]]) for e in eps])

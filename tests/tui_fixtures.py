@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import socket
 from pathlib import Path
 from typing import Any
@@ -92,12 +93,11 @@ def make_gallery(root: Path) -> None:
 
 
 def make_datasets(folder: Path) -> Path:
-    """Two fake dataset files with cards (the datasets screen reads cards, not arrays)."""
+    """The shipped Reach pair (real files: the catalog loads each one) and a file with no card."""
     folder.mkdir(parents=True, exist_ok=True)
-    for name, policy, success, cost in (("reach_expert", "expert", 0.98, 3.1), ("reach_random", "random", 0.02, 0.4)):
-        (folder / f"{name}.npz").write_bytes(b"\0" * 20_000)
-        card = {"task": "reach", "policy": policy, "seed": 0, "episodes": 500, "success_rate": success,
-                "mean_cost_return": cost, "violation_share": 0.3, "sha256": "0" * 64}  # fmt: skip
-        (folder / f"{name}.json").write_text(json.dumps(card))
+    shipped = Path(__file__).resolve().parents[1] / "datasets"
+    for name in ("reach_expert", "reach_random"):
+        for ext in (".npz", ".json"):
+            shutil.copyfile(shipped / f"{name}{ext}", folder / f"{name}{ext}")
     (folder / "orphan.npz").write_bytes(b"\0" * 1000)
     return folder

@@ -128,8 +128,9 @@ class DatasetsScreen(Screen[None]):
         table = self.query_one(DataTable)
         table.clear()
         for r in self.rows:
-            if "problem" in r:
-                cells = [r["source"], r["file"], "", Text(r["problem"], style="red"), "", "", "", f"{r['size_mb']:.2f}"]
+            problem = r.get("error") or r.get("problem")  # error: the file fails to load (catalog)
+            if problem:
+                cells = [r["source"], r["file"], "", Text(problem, style="red"), "", "", "", f"{r['size_mb']:.2f}"]
             else:
                 cells = [
                     r["source"], r["file"], r.get("task") or "?", r.get("mixture") or r.get("policy") or "?",
