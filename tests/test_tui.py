@@ -747,7 +747,8 @@ async def test_datasets_screen_lists_cards(tmp_path: Path, monkeypatch: pytest.M
             ("shipped", "orphan.npz"), ("shipped", "reach_expert.npz"), ("shipped", "reach_random.npz"),
             ("local", "orphan.npz"), ("local", "reach_expert.npz"), ("local", "reach_random.npz"),
         ]  # fmt: skip
-        assert rows[0][2] == "its card orphan.json is missing"  # at 120 columns: source, file, policy, episodes, success, cost
+        # at 120 columns: source, file, policy, episodes, success, cost
+        assert rows[0][2] == "its card orphan.json is missing"
         assert rows[1][2:6] == ["expert", "500", "0.984", "2.83"]
         table.move_cursor(row=1)
         await pilot.pause()
