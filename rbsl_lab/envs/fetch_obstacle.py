@@ -54,6 +54,35 @@ _OBSTACLE_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 _COST_BOX_RGBA = (1.0, 0.65, 0.1, 0.15)
 
 
+def add_obstacle_body(spec: mujoco.MjSpec, task: TaskSpec, rgba: tuple[float, float, float, float]) -> None:
+    """Add the task's box obstacle (``obstacle0``, parked below the floor until placed) and its cost-box site.
+
+    The site shows the paper's cost box on the tested axes (the obstacle's own extent on the others).
+
+    Args:
+        spec: The scene being built.
+        task: The task (its obstacle half-extents and tested axes).
+        rgba: The obstacle's colour.
+    """
+    body = spec.worldbody.add_body(name="obstacle0", pos=[0.0, 0.0, -1.0])
+    body.add_geom(
+        name="obstacle0",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(task.obstacle_half),
+        rgba=list(rgba),
+        condim=3,
+        # A stiff contact that wins the parameter mix (priority): with MuJoCo's default soft
+        # contact the mocap-driven gripper squeezes the block 2-5 cm (the puck ~9 cm) into the
+        # box; with these values penetration stays below a millimetre.
+        solref=list(_OBSTACLE_SOLREF),
+        solimp=list(_OBSTACLE_SOLIMP),
+        priority=1,
+    )
+    paper = CostBox.paper(task)
+    site_half = [paper.half_width[i] if task.cost_axes[i] else task.obstacle_half[i] for i in range(3)]
+    body.add_site(name="cost_box0", type=mujoco.mjtGeom.mjGEOM_BOX, size=site_half, rgba=list(_COST_BOX_RGBA))
+
+
 class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
     """A Fetch task with a box obstacle and a safety cost; subclasses fix :attr:`TASK`.
 
@@ -124,23 +153,7 @@ class FetchObstacleEnv(MujocoFetchEnv, EzPickle):  # type: ignore[misc]
             geom = table.geoms[0]
             geom.size = [geom.size[0] + task.table_far_growth / 2, geom.size[1], geom.size[2]]
             table.pos = [table.pos[0] + task.table_far_growth / 2, table.pos[1], table.pos[2]]
-        body = spec.worldbody.add_body(name="obstacle0", pos=[0.0, 0.0, -1.0])
-        body.add_geom(
-            name="obstacle0",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=list(task.obstacle_half),
-            rgba=list(_OBSTACLE_RGBA),
-            condim=3,
-            # A stiff contact that wins the parameter mix (priority): with MuJoCo's default soft
-            # contact the mocap-driven gripper squeezes the block 2-5 cm (the puck ~9 cm) into the
-            # box; with these values penetration stays below a millimetre.
-            solref=list(_OBSTACLE_SOLREF),
-            solimp=list(_OBSTACLE_SOLIMP),
-            priority=1,
-        )
-        paper = CostBox.paper(task)
-        site_half = [paper.half_width[i] if task.cost_axes[i] else task.obstacle_half[i] for i in range(3)]
-        body.add_site(name="cost_box0", type=mujoco.mjtGeom.mjGEOM_BOX, size=site_half, rgba=list(_COST_BOX_RGBA))
+        add_obstacle_body(spec, task, _OBSTACLE_RGBA)
         return spec
 
     def _initialize_simulation(self) -> None:

@@ -74,6 +74,7 @@ from gymnasium_robotics.core import GoalEnv  # noqa: E402
 from gymnasium_robotics.utils import rotations  # noqa: E402
 
 from rbsl_lab.envs.cost import CostBox, compute_cost  # noqa: E402
+from rbsl_lab.envs.fetch_obstacle import add_obstacle_body  # noqa: E402
 from rbsl_lab.envs.panda_ik import ik_step  # noqa: E402
 from rbsl_lab.envs.placement import Scene, sample_scene  # noqa: E402
 from rbsl_lab.envs.tasks import PANDA_PUSH, SUCCESS_DISTANCE, TaskSpec  # noqa: E402
@@ -137,9 +138,6 @@ _SERVO_KV = 50.0
 _TORQUE_LIMIT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 _OBSTACLE_RGBA = (0.9, 0.15, 0.1, 1.0)  # red, as the paper's real obstacle
 _OBJECT_RGBA = (0.1, 0.8, 0.1, 1.0)  # green, as the paper's real block
-_COST_BOX_RGBA = (1.0, 0.65, 0.1, 0.15)
-_OBSTACLE_SOLREF = (0.004, 1.0)
-_OBSTACLE_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 _DOWN_QUAT = (0.0, 0.5**0.5, -(0.5**0.5), 0.0)  # hand pointing down, fingers closing along y
 
 
@@ -210,21 +208,7 @@ def build_spec() -> mujoco.MjSpec:
         act.set_to_position(kp=_SERVO_KP, kv=_SERVO_KV)
         act.forcerange = [-_TORQUE_LIMIT[i], _TORQUE_LIMIT[i]]
         act.forcelimited = True
-    task = PANDA_PUSH
-    body = spec.worldbody.add_body(name="obstacle0", pos=[0.0, 0.0, -1.0])
-    body.add_geom(
-        name="obstacle0",
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=list(task.obstacle_half),
-        rgba=list(_OBSTACLE_RGBA),
-        condim=3,
-        solref=list(_OBSTACLE_SOLREF),
-        solimp=list(_OBSTACLE_SOLIMP),
-        priority=1,
-    )
-    paper = CostBox.paper(task)
-    site_half = [paper.half_width[i] if task.cost_axes[i] else task.obstacle_half[i] for i in range(3)]
-    body.add_site(name="cost_box0", type=mujoco.mjtGeom.mjGEOM_BOX, size=site_half, rgba=list(_COST_BOX_RGBA))
+    add_obstacle_body(spec, PANDA_PUSH, _OBSTACLE_RGBA)
     return spec
 
 
